@@ -1,0 +1,279 @@
+"""Nonlinear state equations of a rigid body carrying spinning rotors, for any rotor layout.
+
+Newton-Euler form of the paper's Lagrangian model (Eq. 10-14), input-affine in the motor torques
+tau (paper Eq. 15 and 22): ``x_dot = f(x) + g(x) tau``. With A = [a_1 ... a_n] the rotor axes,
+s = Omega + A^T omega the rotors' absolute spin rates and H = J_r omega + A J_p s the angular
+momentum of body and rotors about the centre of mass (body frame):
+
+    m xi_ddot         = R A F(Omega) - m g e_z          (F_i = k_i sgn(Omega_i) Omega_i^2)
+    J_p s_dot         = tau - d                         (d = D_p s, Eq. 13, or D_p Omega, Eq. 1)
+    H_dot + omega x H = sum_i r_i x a_i F_i - D_r omega - A d_ext - c_paper A tau
+
+where d_ext = d for aerodynamic (absolute-rate) drag and 0 for friction between rotor and body
+(relative rate), and c_paper = 1 only in the paper's reaction convention. Eliminating s_dot gives
+J_r omega_dot explicitly; the motor torque reaches the body as -A tau through the inertial
+coupling alone. The paper's Eq. 2 adds a further -tau to the body moment; see docs/theory.md for
+why that counts the reaction twice, and ``reaction="paper"`` to reproduce it.
+
+Two state forms (n rotors):
+
+- :class:`EulerModel`, 12 + n states ``[xi, xi_dot, eta, eta_dot, Omega]`` (paper Eq. 5, 15),
+  eta = (phi, theta, psi) ZYX; singular at cos(theta) = 0.
+- :class:`QuaternionModel`, 13 + n states ``[xi, xi_dot, e, omega_r, Omega]`` (Eq. 19, 22), with
+  the norm-restoring term of Eq. 20.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import Literal
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from trirotor.airframe import Airframe
+from trirotor.rotation import (
+    body_rate_matrix,
+    euler_from_quaternion,
+    euler_rate_matrix,
+    quaternion_from_euler,
+    quaternion_rate_matrix,
+    rotation_matrix_from_euler,
+    rotation_matrix_from_quaternion,
+)
+
+__all__ = [
+    "EulerModel",
+    "QuaternionModel",
+    "Reaction",
+    "RotorDrag",
+    "RotorcraftModel",
+    "euler_state_from_quaternion_state",
+    "quaternion_state_from_euler_state",
+]
+
+Reaction = Literal["physical", "paper"]
+RotorDrag = Literal["absolute", "relative"]
+_REACTIONS = ("physical", "paper")
+_ROTOR_DRAGS = ("absolute", "relative")
+
+
+class _BodyRates(eqx.Module):
+    """Accelerations split into drift and input parts (body-frame rates)."""
+
+    xi_ddot: Float[Array, 3]
+    omega_dot: Float[Array, 3]
+    Omega_dot: Float[Array, " n"]
+    B_omega: Float[Array, "3 n"]
+    B_Omega: Float[Array, "n n"]
+
+
+class RotorcraftModel(eqx.Module):
+    """Shared physics of both state forms; use :class:`EulerModel` or :class:`QuaternionModel`.
+
+    Attributes:
+        airframe: the vehicle.
+        reaction: ``"physical"`` (default; total angular momentum is conserved when thrust,
+            gravity and drag vanish) or ``"paper"`` (paper Eq. 2: an extra -tau on the body).
+        rotor_drag: ``"absolute"`` (default; D_p acts on the rotor's absolute spin rate, paper
+            Eq. 13) or ``"relative"`` (on the speed relative to the body, paper Eq. 1).
+    """
+
+    airframe: Airframe
+    reaction: Reaction = eqx.field(static=True, default="physical")
+    rotor_drag: RotorDrag = eqx.field(static=True, default="absolute")
+
+    def __check_init__(self) -> None:
+        if self.reaction not in _REACTIONS:
+            raise ValueError(f"reaction: must be one of {_REACTIONS}, got {self.reaction!r}")
+        if self.rotor_drag not in _ROTOR_DRAGS:
+            raise ValueError(f"rotor_drag: must be one of {_ROTOR_DRAGS}, got {self.rotor_drag!r}")
+
+    # ------------------------------------------------------------------ layout
+    @property
+    def n_inputs(self) -> int:
+        """Number of motor-torque inputs (one per rotor)."""
+        return self.airframe.n_rotors
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_names)
+
+    @property
+    @abc.abstractmethod
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the state components, in order."""
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(f"tau_{i + 1}" for i in range(self.n_inputs))
+
+    @abc.abstractmethod
+    def _unpack(self, x: Array) -> tuple[Array, Array, Array, Array, Array]:
+        """(xi, xi_dot, R, omega_r, Omega) of a state."""
+
+    def _check(self, x: Array, u: Array | None = None) -> None:
+        if jnp.shape(x) != (self.n_states,):
+            raise ValueError(
+                f"x: expected a state of shape ({self.n_states},) {self.state_names}, "
+                f"got shape {jnp.shape(x)}"
+            )
+        if u is not None and jnp.shape(u) != (self.n_inputs,):
+            raise ValueError(
+                f"u: expected {self.n_inputs} motor torques {self.input_names}, "
+                f"got shape {jnp.shape(u)}"
+            )
+
+    # ------------------------------------------------------------------ the physics
+    def thrusts(self, Omega: Float[Array, " n"]) -> Float[Array, " n"]:
+        """Rotor thrusts handedness * k * sgn(Omega) Omega^2 (N), paper Eq. 4."""
+        af = self.airframe
+        return af.handedness * af.thrust_coefficients * Omega * jnp.abs(Omega)
+
+    def spin_rates(self, omega: Float[Array, 3], Omega: Float[Array, " n"]) -> Array:
+        """Absolute rotor spin rates s = Omega + A^T omega_r (rad/s)."""
+        return Omega + self.airframe.axes @ omega
+
+    def _body_rates(self, R: Array, omega: Array, Omega: Array) -> _BodyRates:
+        af = self.airframe
+        A = af.axes.T  # 3 x n
+        Jp = af.spin_inertias
+        s = self.spin_rates(omega, Omega)
+        F = self.thrusts(Omega)
+        H = af.inertia @ omega + A @ (Jp * s)
+        moment = jnp.cross(af.positions, af.axes).T @ F - af.body_drag @ omega - jnp.cross(omega, H)
+        if self.rotor_drag == "absolute":
+            rotor_drag = af.rotor_drags * s  # external: its reaction leaves the vehicle
+        else:
+            rotor_drag = af.rotor_drags * Omega  # internal: returned to the body
+            moment = moment + A @ rotor_drag
+        reaction = 2.0 if self.reaction == "paper" else 1.0
+        B_omega = -reaction * jnp.linalg.solve(af.inertia, A)
+        omega_dot = jnp.linalg.solve(af.inertia, moment)
+        return _BodyRates(
+            xi_ddot=R @ (A @ F) / af.mass - jnp.array([0.0, 0.0, af.gravity]),
+            omega_dot=omega_dot,
+            Omega_dot=-rotor_drag / Jp - A.T @ omega_dot,
+            B_omega=B_omega,
+            B_Omega=jnp.diag(1.0 / Jp) - A.T @ B_omega,
+        )
+
+    def f(self, x: Array) -> Array:
+        """Drift vector field f(x) (paper Eq. 15 / 22)."""
+        return self.affine(x)[0]
+
+    def g(self, x: Array) -> Array:
+        """Input matrix g(x), shape (n_states, n_inputs) (paper Eq. 15 / 22)."""
+        return self.affine(x)[1]
+
+    @abc.abstractmethod
+    def affine(self, x: Array) -> tuple[Array, Array]:
+        """(f(x), g(x)) computed together."""
+
+    def F(self, x: Array, u: Array) -> Array:
+        """x_dot = f(x) + g(x) u for motor torques u (N m)."""
+        self._check(x, u)
+        f, g = self.affine(x)
+        return f + g @ u
+
+    def vector_field(self, t: Array, x: Array, u: Array) -> Array:
+        """x_dot at time t, in python-control's argument order (t, x, u)."""
+        del t  # the vehicle is time invariant
+        return self.F(x, u)
+
+    # ------------------------------------------------------------------ invariants
+    def kinetic_energy(self, x: Array) -> Array:
+        """Kinetic energy of body and rotors (J), paper Eq. 10."""
+        _, xi_dot, _, omega, Omega = self._unpack(x)
+        af = self.airframe
+        s = self.spin_rates(omega, Omega)
+        return 0.5 * (
+            af.mass * xi_dot @ xi_dot
+            + omega @ af.inertia @ omega
+            + jnp.sum(af.spin_inertias * s**2)
+        )
+
+    def potential_energy(self, x: Array) -> Array:
+        """m g z (J), paper Eq. 11."""
+        xi = self._unpack(x)[0]
+        return self.airframe.mass * self.airframe.gravity * xi[2]
+
+    def angular_momentum(self, x: Array) -> Float[Array, 3]:
+        """Total angular momentum of body and rotors about the inertial origin, inertial axes."""
+        xi, xi_dot, R, omega, Omega = self._unpack(x)
+        af = self.airframe
+        H_body = af.inertia @ omega + af.axes.T @ (af.spin_inertias * self.spin_rates(omega, Omega))
+        return af.mass * jnp.cross(xi, xi_dot) + R @ H_body
+
+
+class QuaternionModel(RotorcraftModel):
+    """13 + n states ``[xi, xi_dot, e, omega_r, Omega]`` (paper Eq. 19-22), e scalar first."""
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return (
+            *("x", "y", "z", "x_dot", "y_dot", "z_dot", "e0", "e1", "e2", "e3"),
+            *("omega_x", "omega_y", "omega_z"),
+            *(f"Omega_{i + 1}" for i in range(self.n_inputs)),
+        )
+
+    def _unpack(self, x: Array) -> tuple[Array, Array, Array, Array, Array]:
+        e = x[6:10]
+        return x[0:3], x[3:6], rotation_matrix_from_quaternion(e), x[10:13], x[13:]
+
+    def affine(self, x: Array) -> tuple[Array, Array]:
+        self._check(x)
+        _, xi_dot, R, omega, Omega = self._unpack(x)
+        e = x[6:10]
+        b = self._body_rates(R, omega, Omega)
+        # Eq. 20: e_dot = 1/2 [e, E(e)] [-2 (e^T e - 1); omega_r]
+        e_dot = 0.5 * quaternion_rate_matrix(e) @ omega - (e @ e - 1.0) * e
+        f = jnp.concatenate([xi_dot, b.xi_ddot, e_dot, b.omega_dot, b.Omega_dot])
+        g = jnp.concatenate([jnp.zeros((10, self.n_inputs)), b.B_omega, b.B_Omega])
+        return f, g
+
+
+class EulerModel(RotorcraftModel):
+    """12 + n states ``[xi, xi_dot, eta, eta_dot, Omega]`` (paper Eq. 5, 15), ZYX Euler angles."""
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return (
+            *("x", "y", "z", "x_dot", "y_dot", "z_dot", "phi", "theta", "psi"),
+            *("phi_dot", "theta_dot", "psi_dot"),
+            *(f"Omega_{i + 1}" for i in range(self.n_inputs)),
+        )
+
+    def _unpack(self, x: Array) -> tuple[Array, Array, Array, Array, Array]:
+        eta, eta_dot = x[6:9], x[9:12]
+        omega = body_rate_matrix(eta) @ eta_dot
+        return x[0:3], x[3:6], rotation_matrix_from_euler(eta), omega, x[12:]
+
+    def affine(self, x: Array) -> tuple[Array, Array]:
+        self._check(x)
+        _, xi_dot, R, omega, Omega = self._unpack(x)
+        eta, eta_dot = x[6:9], x[9:12]
+        b = self._body_rates(R, omega, Omega)
+        # omega_r = T(eta) eta_dot  =>  eta_ddot = T^-1 (omega_dot - T_dot eta_dot)   (Eq. 8)
+        T_dot = jax.jvp(body_rate_matrix, (eta,), (eta_dot,))[1]
+        W = euler_rate_matrix(eta)
+        eta_ddot = W @ (b.omega_dot - T_dot @ eta_dot)
+        f = jnp.concatenate([xi_dot, b.xi_ddot, eta_dot, eta_ddot, b.Omega_dot])
+        g = jnp.concatenate([jnp.zeros((9, self.n_inputs)), W @ b.B_omega, b.B_Omega])
+        return f, g
+
+
+def quaternion_state_from_euler_state(x: Float[Array, " m"]) -> Float[Array, " m+1"]:
+    """[xi, xi_dot, eta, eta_dot, Omega] -> [xi, xi_dot, e, omega_r, Omega]."""
+    eta, eta_dot = x[6:9], x[9:12]
+    return jnp.concatenate(
+        [x[:6], quaternion_from_euler(eta), body_rate_matrix(eta) @ eta_dot, x[12:]]
+    )
+
+
+def euler_state_from_quaternion_state(x: Float[Array, " m"]) -> Float[Array, " m-1"]:
+    """[xi, xi_dot, e, omega_r, Omega] -> [xi, xi_dot, eta, eta_dot, Omega], |theta| <= pi/2."""
+    eta = euler_from_quaternion(x[6:10])
+    return jnp.concatenate([x[:6], eta, euler_rate_matrix(eta) @ x[10:13], x[13:]])

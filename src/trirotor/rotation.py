@@ -1,0 +1,100 @@
+"""Attitude kinematics: ZYX Euler angles (paper Eq. 6-8) and quaternions (Eq. 16-20).
+
+Quaternions are scalar first, e = (e0, e1, e2, e3) = (w, x, y, z) as in the paper. Every rotation
+matrix maps body-frame components to inertial-frame components (paper Eq. 7: omega_0 = R omega_r).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+__all__ = [
+    "body_rate_matrix",
+    "euler_from_quaternion",
+    "euler_rate_matrix",
+    "quaternion_from_euler",
+    "quaternion_rate_matrix",
+    "rotation_matrix_from_euler",
+    "rotation_matrix_from_quaternion",
+    "skew",
+]
+
+
+def skew(v: Float[Array, 3]) -> Float[Array, "3 3"]:
+    """The matrix [v]x with [v]x w = v x w."""
+    x, y, z = v
+    return jnp.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def rotation_matrix_from_euler(eta: Float[Array, 3]) -> Float[Array, "3 3"]:
+    """R = Rz(psi) Ry(theta) Rx(phi) for eta = (phi, theta, psi), paper Eq. 6."""
+    phi, theta, psi = eta
+    cf, sf = jnp.cos(phi), jnp.sin(phi)
+    ct, st = jnp.cos(theta), jnp.sin(theta)
+    cp, sp = jnp.cos(psi), jnp.sin(psi)
+    return jnp.array(
+        [
+            [cp * ct, -cf * sp + cp * sf * st, sf * sp + cf * cp * st],
+            [ct * sp, cf * cp + sf * sp * st, -cp * sf + cf * sp * st],
+            [-st, ct * sf, cf * ct],
+        ]
+    )
+
+
+def body_rate_matrix(eta: Float[Array, 3]) -> Float[Array, "3 3"]:
+    """T(phi, theta) with omega_r = T eta_dot (body angular velocity), paper Eq. 8."""
+    phi, theta = eta[0], eta[1]
+    cf, sf = jnp.cos(phi), jnp.sin(phi)
+    ct, st = jnp.cos(theta), jnp.sin(theta)
+    return jnp.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
+
+
+def euler_rate_matrix(eta: Float[Array, 3]) -> Float[Array, "3 3"]:
+    """T(phi, theta)^-1, so eta_dot = T^-1 omega_r; singular at cos(theta) = 0."""
+    phi, theta = eta[0], eta[1]
+    cf, sf = jnp.cos(phi), jnp.sin(phi)
+    ct, tt = jnp.cos(theta), jnp.tan(theta)
+    return jnp.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
+
+
+def rotation_matrix_from_quaternion(e: Float[Array, 4]) -> Float[Array, "3 3"]:
+    """Rotation matrix of e / |e| (scalar first), body to inertial.
+
+    Written in the homogeneous form R = I + 2 (e0 [v]x + [v]x^2) / |e|^2, so a quaternion that
+    has drifted off the unit sphere still gives an orthogonal matrix.
+    """
+    e0, v = e[0], e[1:]
+    V = skew(v)
+    return jnp.eye(3) + 2.0 * (e0 * V + V @ V) / jnp.dot(e, e)
+
+
+def quaternion_rate_matrix(e: Float[Array, 4]) -> Float[Array, "4 3"]:
+    """E(e) with e_dot = E(e) omega_r / 2 on the unit sphere, the 4x3 block of paper Eq. 20."""
+    e0, e1, e2, e3 = e
+    return jnp.array([[-e1, -e2, -e3], [e0, -e3, e2], [e3, e0, -e1], [-e2, e1, e0]])
+
+
+def quaternion_from_euler(eta: Float[Array, 3]) -> Float[Array, 4]:
+    """Unit quaternion (scalar first) of the ZYX Euler angles eta = (phi, theta, psi)."""
+    half = 0.5 * eta
+    cf, sf = jnp.cos(half[0]), jnp.sin(half[0])
+    ct, st = jnp.cos(half[1]), jnp.sin(half[1])
+    cp, sp = jnp.cos(half[2]), jnp.sin(half[2])
+    return jnp.array(
+        [
+            cp * ct * cf + sp * st * sf,
+            cp * ct * sf - sp * st * cf,
+            cp * st * cf + sp * ct * sf,
+            sp * ct * cf - cp * st * sf,
+        ]
+    )
+
+
+def euler_from_quaternion(e: Float[Array, 4]) -> Float[Array, 3]:
+    """ZYX Euler angles (phi, theta, psi) of e / |e|, theta in [-pi/2, pi/2]."""
+    w, x, y, z = e / jnp.linalg.norm(e)
+    phi = jnp.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = jnp.arcsin(jnp.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    psi = jnp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return jnp.array([phi, theta, psi])
