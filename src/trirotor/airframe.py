@@ -177,11 +177,6 @@ class Airframe(eqx.Module):
             raise AirframeError(
                 f"inertia: must be positive definite, got principal moments {principal.tolist()}"
             )
-        if not principal[0] + principal[1] >= principal[2] * (1.0 - 1e-12):
-            raise AirframeError(
-                "inertia: principal moments must satisfy the triangle inequality "
-                f"I1 + I2 >= I3 of a rigid body, got {principal.tolist()}"
-            )
         self.inertia = jnp.asarray(J)
         D = _symmetric(body_drag, "body_drag")
         if not np.linalg.eigvalsh(D)[0] >= -1e-12 * max(1.0, float(np.abs(D).max())):
@@ -196,6 +191,15 @@ class Airframe(eqx.Module):
         for i, r in enumerate(rotors):
             if not isinstance(r, Rotor):
                 raise AirframeError(f"rotors[{i}]: expected a Rotor, got {type(r).__name__}")
+        # The whole vehicle is a rigid body when the rotors are locked: its inertia
+        # J_r + sum J_p a a^T must satisfy the triangle inequality I1 + I2 >= I3.
+        locked = J + sum(float(r.spin_inertia) * np.outer(r.axis, r.axis) for r in rotors)
+        principal = np.linalg.eigvalsh(locked)
+        if not principal[0] + principal[1] >= principal[2] * (1.0 - 1e-12):
+            raise AirframeError(
+                "inertia: the principal moments of J_r plus the rotors' spin inertia must satisfy "
+                f"the triangle inequality I1 + I2 >= I3 of a rigid body, got {principal.tolist()}"
+            )
         self.rotors = rotors
         self.gravity = jnp.asarray(_scalar(gravity, "gravity", nonnegative=True))
         self.name = str(name)
@@ -414,11 +418,13 @@ def _planar_multirotor(
 def _quadrotor() -> Airframe:
     """A Crazyflie 2.x-class quadrotor in X layout.
 
-    m = 0.03 kg, J = diag(1.43e-5, 1.43e-5, 2.89e-5) kg m^2, arm 0.046 m, k = 2.3e-8 N s^2 and
-    the quadratic drag-torque coefficient k_m = 7.8e-11 N m s^2: the Crazyflie parameter set
-    used by the RotorPy simulator. D_p = k_m Omega_h = 1.4e-7 N m s is that drag linearised at
-    hover (Omega_h = 1789 rad/s). J_p = 5e-8 kg m^2: a 0.25 g, 46 mm propeller plus motor rotor.
-    D_r = 1e-6 I N m s: small rotational damping (chosen; not measured).
+    m = 0.03 kg, arm 0.046 m, k = 2.3e-8 N s^2 and the quadratic drag-torque coefficient
+    k_m = 7.8e-11 N m s^2: the Crazyflie parameter set of the RotorPy simulator. Its inertia
+    diag(1.43e-5, 1.43e-5, 2.89e-5) violates the rigid-body triangle inequality, so J is the
+    identified diag(1.395e-5, 1.436e-5, 2.173e-5) kg m^2 of Foerster's Crazyflie 2.0 system
+    identification (ETH Zurich, 2015). D_p = k_m Omega_h = 1.4e-7 N m s is the drag torque
+    linearised at hover (Omega_h = 1789 rad/s). J_p = 5e-8 kg m^2: a 0.25 g, 46 mm propeller
+    plus motor rotor. D_r = 1e-6 I N m s: small rotational damping (chosen; not measured).
     """
     return _planar_multirotor(
         name="quadrotor",
@@ -426,7 +432,7 @@ def _quadrotor() -> Airframe:
         arm=0.046,
         first_angle_deg=45.0,
         mass=0.03,
-        inertia=(1.43e-5, 1.43e-5, 2.89e-5),
+        inertia=(1.395e-5, 1.436e-5, 2.173e-5),
         body_drag=1.0e-6,
         k=2.3e-8,
         spin_inertia=5.0e-8,

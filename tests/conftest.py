@@ -1,0 +1,61 @@
+"""Shared test fixtures. Importing trirotor enables float64 in JAX."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import trirotor  # noqa: F401  (enables float64)
+
+jax.config.update("jax_enable_x64", True)
+
+
+def smooth_torques(
+    seed: int, n: int, mean: np.ndarray | float, amplitude: float
+) -> Callable[[jax.Array], jax.Array]:
+    """A smooth, reproducible random torque history u(t) = mean + sum of three sines per motor."""
+    rng = np.random.default_rng(seed)
+    amp = jnp.asarray(amplitude * rng.uniform(0.3, 1.0, size=(3, n)))
+    freq = jnp.asarray(rng.uniform(0.5, 4.0, size=(3, n)))
+    phase = jnp.asarray(rng.uniform(0.0, 2 * np.pi, size=(3, n)))
+    mean = jnp.broadcast_to(jnp.asarray(mean, dtype=float), (n,))
+
+    def u(t: jax.Array) -> jax.Array:
+        return mean + jnp.sum(amp * jnp.sin(2 * jnp.pi * freq * t + phase), axis=0)
+
+    return u
+
+
+def integrate(
+    rhs: Callable[[jax.Array, jax.Array], jax.Array],
+    y0: jax.Array,
+    t1: float,
+    *,
+    n_save: int = 41,
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate y' = rhs(t, y) on [0, t1] with an 8th-order adaptive solver; (ts, ys)."""
+    ts = jnp.linspace(0.0, t1, n_save)
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(lambda t, y, args: rhs(t, y)),
+        diffrax.Dopri8(),
+        t0=0.0,
+        t1=t1,
+        dt0=1e-4,
+        y0=y0,
+        saveat=diffrax.SaveAt(ts=ts),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        max_steps=200_000,
+    )
+    return np.asarray(sol.ts), np.asarray(sol.ys)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261212)

@@ -1,0 +1,192 @@
+"""Airframe: presets, validation messages, TOML round trip, pytree behaviour."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from trirotor import (
+    PRESETS,
+    Airframe,
+    AirframeError,
+    QuaternionModel,
+    Rotor,
+    airframe_from_toml,
+    airframe_to_toml,
+    load_airframe,
+    preset,
+    resolve_airframe,
+    save_airframe,
+)
+
+
+def rotor(**overrides):
+    kw = dict(
+        position=[0.1, 0.0, 0.0],
+        axis=[0.0, 0.0, 1.0],
+        thrust_coefficient=1e-7,
+        spin_inertia=1e-6,
+        drag=1e-6,
+    )
+    kw.update(overrides)
+    return Rotor(**kw)
+
+
+def airframe(**overrides):
+    kw = dict(mass=0.1, inertia=np.eye(3) * 1e-3, body_drag=np.eye(3) * 1e-3, rotors=[rotor()])
+    kw.update(overrides)
+    return Airframe(**kw)
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_toml_round_trip_is_exact(name, tmp_path):
+    a = preset(name)
+    text = airframe_to_toml(a)
+    b = airframe_from_toml(text)
+    assert b.to_dict() == a.to_dict()
+    assert airframe_to_toml(b) == text
+    path = save_airframe(a, tmp_path / f"{name}.toml")
+    assert load_airframe(path).to_dict() == a.to_dict()
+    assert resolve_airframe(str(path)).to_dict() == a.to_dict()
+
+
+def test_paper_preset_matches_table_3_and_eq_2():
+    a = preset("paper")
+    assert a.n_rotors == 3
+    assert float(a.mass) == 0.10 and float(a.gravity) == 9.8
+    np.testing.assert_array_equal(np.linalg.norm(a.positions, axis=1), [0.15] * 3)
+    # Eq. 2: rotor 2 gives a moment about x, rotor 3 about y, rotor 1 about z.
+    moments = np.cross(np.asarray(a.positions), np.asarray(a.axes))
+    np.testing.assert_allclose(moments, 0.15 * np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]]))
+    # mutually skew rotor axes: no two lines intersect and no two are parallel
+    P, A = np.asarray(a.positions), np.asarray(a.axes)
+    for i in range(3):
+        for j in range(i + 1, 3):
+            n = np.cross(A[i], A[j])
+            assert np.linalg.norm(n) > 0.5 and abs((P[j] - P[i]) @ n) > 0.1
+
+
+def test_quadrotor_and_hexarotor_layouts():
+    for name, n in (("quadrotor", 4), ("hexarotor", 6)):
+        a = preset(name)
+        assert a.n_rotors == n
+        assert sorted(r.handedness for r in a.rotors) == [-1] * (n // 2) + [1] * (n // 2)
+        np.testing.assert_allclose(np.asarray(a.positions).sum(axis=0), 0.0, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("make", "field", "valid"),
+    [
+        (lambda: airframe(mass=0.0), "mass", "> 0"),
+        (lambda: airframe(mass=-1.0), "mass", "> 0"),
+        (lambda: airframe(mass=float("nan")), "mass", "finite"),
+        (lambda: airframe(gravity=float("inf")), "gravity", "finite"),
+        (lambda: airframe(gravity=-9.8), "gravity", ">= 0"),
+        (lambda: airframe(inertia=[[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]), "inertia", "symmetric"),
+        (lambda: airframe(inertia=np.diag([1.0, 1.0, -1.0])), "inertia", "positive definite"),
+        (lambda: airframe(inertia=np.diag([1.0, 1.0, 3.0])), "inertia", "triangle inequality"),
+        (lambda: airframe(inertia=np.eye(2)), "inertia", "shape (3, 3)"),
+        (lambda: airframe(body_drag=np.diag([1.0, -1.0, 1.0])), "body_drag", "semidefinite"),
+        (lambda: airframe(body_drag=[[0, 1, 0], [0, 0, 0], [0, 0, 0]]), "body_drag", "symmetric"),
+        (lambda: airframe(rotors=[]), "rotors", "at least one rotor"),
+        (lambda: rotor(axis=[0.0, 0.0, 0.0]), "rotor.axis", "non-zero"),
+        (lambda: rotor(axis=[0.0, float("nan"), 1.0]), "rotor.axis", "finite"),
+        (lambda: rotor(position=[0.0, float("inf"), 1.0]), "rotor.position", "finite"),
+        (lambda: rotor(thrust_coefficient=-1e-7), "rotor.thrust_coefficient", ">= 0"),
+        (lambda: rotor(spin_inertia=0.0), "rotor.spin_inertia", "> 0"),
+        (lambda: rotor(drag=float("nan")), "rotor.drag", "finite"),
+        (lambda: rotor(handedness=0), "rotor.handedness", "+1 or -1"),
+    ],
+)
+def test_validation_names_field_and_range(make, field, valid):
+    with pytest.raises(AirframeError) as info:
+        make()
+    message = str(info.value)
+    assert message.startswith(field + ":"), message
+    assert valid in message
+
+
+def test_axis_is_normalised():
+    r = rotor(axis=[1.0, 1.0, 1.0])
+    np.testing.assert_allclose(np.asarray(r.axis), np.ones(3) / np.sqrt(3.0), rtol=1e-15)
+
+
+def _toml_with(edit):
+    data = preset("paper").to_dict()
+    edit(data)
+    import tomli_w
+
+    return tomli_w.dumps(data)
+
+
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        (lambda d: d.update(colour="red"), "unknown key(s) ['colour']"),
+        (lambda d: d.pop("mass"), "missing key(s) ['mass']"),
+        (lambda d: d["rotors"][1].update(pitch=3), "rotors[1]: unknown key(s) ['pitch']"),
+        (lambda d: d["rotors"][2].pop("drag"), "rotors[2]: missing key(s) ['drag']"),
+        (lambda d: d["rotors"][0].update(axis=[0, 0, 0]), "rotors[0].axis: must be a non-zero"),
+        (lambda d: d.update(rotors=[]), "rotors: an airframe needs at least one rotor"),
+        (lambda d: d.update(mass="heavy"), "mass: expected numbers"),
+    ],
+)
+def test_toml_errors_name_the_key(edit, fragment):
+    with pytest.raises(AirframeError) as info:
+        airframe_from_toml(_toml_with(edit), source="file.toml")
+    assert fragment in str(info.value)
+
+
+def test_unparsable_toml_and_missing_file(tmp_path):
+    with pytest.raises(AirframeError, match=r"bad\.toml: not valid TOML"):
+        airframe_from_toml("mass = = 1", source="bad.toml")
+    with pytest.raises(AirframeError, match="cannot read airframe file"):
+        load_airframe(tmp_path / "absent.toml")
+    with pytest.raises(AirframeError, match="valid presets are"):
+        preset("octocopter")
+    with pytest.raises(AirframeError, match="neither a preset"):
+        resolve_airframe("octocopter")
+
+
+def test_save_is_atomic_and_leaves_nothing_on_failure(tmp_path, monkeypatch):
+    path = tmp_path / "a.toml"
+    save_airframe(preset("paper"), path)
+    before = path.read_text()
+
+    def boom(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr("os.replace", boom)
+    with pytest.raises(OSError, match="disk full"):
+        save_airframe(preset("quadrotor"), path)
+    assert path.read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.toml"]
+
+
+def test_airframe_is_a_frozen_pytree_that_vmaps():
+    a = preset("paper")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.mass = 1.0
+    heavier = eqx.tree_at(lambda af: af.mass, a, jnp.asarray(0.2))
+    assert float(heavier.mass) == 0.2 and float(a.mass) == 0.1
+    masses = jnp.array([0.05, 0.1, 0.2])
+    batch = eqx.tree_at(lambda af: af.mass, a, masses)
+    x = jnp.zeros(16).at[6].set(1.0).at[13:].set(1500.0)
+
+    def z_acc(af):
+        return QuaternionModel(af).f(x)[5]
+
+    acc = jax.vmap(z_acc, in_axes=(_mass_axes(a),))(batch)
+    thrust = float(a.thrust_coefficients[1]) * 1500.0**2  # rotor 2 pushes along body z
+    np.testing.assert_allclose(np.asarray(acc), thrust / np.asarray(masses) - 9.8, rtol=1e-12)
+
+
+def _mass_axes(a):
+    """vmap axes: batch the mass only."""
+    axes = jax.tree_util.tree_map(lambda _: None, a)
+    return eqx.tree_at(lambda af: af.mass, axes, 0, is_leaf=lambda x: x is None)
