@@ -1,1 +1,119 @@
-"""Command-line interface (placeholder replaced below)."""
+"""The ``trirotor`` command: a thin typer layer over the public API."""
+
+from __future__ import annotations
+
+import json
+from enum import StrEnum
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from trirotor.airframe import Airframe, AirframeError, resolve_airframe
+from trirotor.dynamics import EulerModel, QuaternionModel
+
+app = typer.Typer(
+    help="Nonlinear modeling, analysis and control of underactuated multirotor UAVs.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+
+
+@app.callback()
+def main() -> None:
+    """trirotor: the paper's trirotor UAV and any other multirotor, modeled and analysed."""
+
+
+class ReactionOption(StrEnum):
+    physical = "physical"
+    paper = "paper"
+
+
+class RotorDragOption(StrEnum):
+    absolute = "absolute"
+    relative = "relative"
+
+
+def _load(spec: str) -> Airframe:
+    try:
+        return resolve_airframe(spec)
+    except AirframeError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(code=2) from None
+
+
+def _airframe_table(af: Airframe) -> Table:
+    table = Table(title=f"airframe {af.name!r}: {af.n_rotors} rotors", show_lines=False)
+    table.add_column("quantity")
+    table.add_column("symbol")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    fmt = lambda x: np.array2string(np.asarray(x), precision=5, separator=", ")  # noqa: E731
+    table.add_row("mass", "m", fmt(af.mass), "kg")
+    table.add_row("gravity", "g", fmt(af.gravity), "m/s^2")
+    table.add_row("body inertia", "J_r", fmt(af.inertia), "kg m^2")
+    table.add_row("body rotational drag", "D_r", fmt(af.body_drag), "N m s")
+    for i, r in enumerate(af.rotors, start=1):
+        table.add_row(f"rotor {i} position", f"r_{i}", fmt(r.position), "m")
+        table.add_row(f"rotor {i} spin axis", f"a_{i}", fmt(r.axis), "-")
+        table.add_row(f"rotor {i} handedness", "", f"{r.handedness:+d}", "-")
+        table.add_row(f"rotor {i} thrust coefficient", f"k_{i}", fmt(r.thrust_coefficient), "N s^2")
+        table.add_row(f"rotor {i} spin inertia", f"J_p{i}", fmt(r.spin_inertia), "kg m^2")
+        table.add_row(f"rotor {i} drag", f"D_p{i}", fmt(r.drag), "N m s")
+    return table
+
+
+def _state_table(names_e: tuple[str, ...], names_q: tuple[str, ...]) -> Table:
+    table = Table(title="state layout (inputs: motor torques tau_i, N m)")
+    table.add_column("index", justify="right")
+    table.add_column(f"Euler form ({len(names_e)} states, Eq. 5)")
+    table.add_column(f"quaternion form ({len(names_q)} states, Eq. 19)")
+    for i in range(len(names_q)):
+        table.add_row(str(i), names_e[i] if i < len(names_e) else "", names_q[i])
+    return table
+
+
+@app.command()
+def model(
+    airframe: Annotated[str, typer.Argument(help="preset name or airframe TOML file")] = "paper",
+    latex: Annotated[
+        bool, typer.Option("--latex", help="also print the Lagrangian state equations (LaTeX)")
+    ] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
+    reaction: Annotated[
+        ReactionOption, typer.Option(help="reaction-torque convention (docs/theory.md)")
+    ] = ReactionOption.physical,
+    rotor_drag: Annotated[
+        RotorDragOption, typer.Option(help="rotor drag on the absolute or relative spin rate")
+    ] = RotorDragOption.absolute,
+) -> None:
+    """Show an airframe, its state layout and (with --latex) its equations of motion."""
+    af = _load(airframe)
+    options = {"reaction": reaction.value, "rotor_drag": rotor_drag.value}
+    em, qm = EulerModel(af, **options), QuaternionModel(af, **options)
+    equations = None
+    if latex:
+        from trirotor.symbolic import derive_euler_model, has_trirotor_layout
+
+        layout = None if has_trirotor_layout(af) else af
+        equations = derive_euler_model(layout, **options).latex()
+    if as_json:
+        out = {
+            "airframe": af.to_dict(),
+            "model": options,
+            "inputs": list(em.input_names),
+            "euler_states": list(em.state_names),
+            "quaternion_states": list(qm.state_names),
+        }
+        if equations is not None:
+            out["latex"] = equations
+        typer.echo(json.dumps(out, indent=2))
+        return
+    console = Console()
+    console.print(_airframe_table(af))
+    console.print(_state_table(em.state_names, qm.state_names))
+    console.print("reaction convention: {reaction}, rotor drag: {rotor_drag}".format(**options))
+    if equations is not None:
+        console.print(equations, markup=False, highlight=False, soft_wrap=True)

@@ -28,7 +28,7 @@ import sympy as sp
 from trirotor.airframe import Airframe
 from trirotor.dynamics import Reaction, RotorDrag
 
-__all__ = ["LagrangianModel", "derive_euler_model"]
+__all__ = ["LagrangianModel", "derive_euler_model", "has_trirotor_layout"]
 
 
 def _rotation(axis: int, angle: sp.Expr) -> sp.Matrix:
@@ -80,18 +80,19 @@ class LagrangianModel:
         return (*q[:3], *v[:3], *q[3:6], *v[3:6], *v[6:])
 
     def latex(self) -> str:
-        """K, U, D and the n + 6 Lagrange equations as a LaTeX ``align*`` block."""
-        q_ddot = sp.Matrix([sp.Symbol(rf"\ddot{{{sp.latex(c)}}}") for c in self.coordinates])
+        """K, U, D and the 6 + n Lagrange equations (Eq. 14) as a LaTeX ``align*`` block."""
+        n_body = 6
+        accelerations = [
+            sp.Symbol(rf"\ddot{{{sp.latex(c)}}}") for c in self.coordinates[:n_body]
+        ] + [sp.Symbol(rf"\dot{{\Omega}}_{{{i + 1}}}") for i in range(self.n_rotors)]
+        lhs = self.mass_matrix * sp.Matrix(accelerations)
         lines = [
             rf"K &= {sp.latex(self.kinetic_energy)}",
             rf"U &= {sp.latex(self.potential_energy)}",
             rf"D &= {sp.latex(self.dissipation)}",
         ]
-        lhs = self.mass_matrix * q_ddot
         for j, c in enumerate(self.coordinates):
-            lines.append(
-                rf"\text{{({sp.latex(c)})}}\quad {sp.latex(lhs[j])} &= {sp.latex(self.forcing[j])}"
-            )
+            lines.append(rf"{sp.latex(lhs[j])} &= {sp.latex(self.forcing[j])} && ({sp.latex(c)})")
         return "\\begin{align*}\n" + " \\\\\n".join(lines) + "\n\\end{align*}"
 
     def parameter_values(self, airframe: Airframe) -> dict[sp.Symbol, float]:
@@ -108,13 +109,9 @@ class LagrangianModel:
             values += [float(v) for v in np.asarray(getattr(airframe, name))]
         out = dict(zip(self.parameters, values, strict=True))
         if self.layout_symbols:  # the symbolic trirotor layout: arm length l
-            l = float(airframe.rotors[0].position[0])
-            expected = _trirotor_layout(sp.Float(l))
-            actual = (np.asarray(airframe.positions), np.asarray(airframe.axes))
-            pairs = zip(expected, actual, strict=True)
-            if not all(np.allclose(np.array(e, dtype=float), a) for e, a in pairs):
+            if not has_trirotor_layout(airframe):
                 raise ValueError("airframe: rotor layout is not the paper's trirotor layout")
-            out[self.layout_symbols[0]] = l
+            out[self.layout_symbols[0]] = float(airframe.rotors[0].position[0])
         return out
 
     @functools.cached_property
@@ -147,6 +144,18 @@ class LagrangianModel:
             return np.concatenate([v[0:3], a[0:3], v[3:6], a[3:6], a[6:]])
 
         return vector_field
+
+
+def has_trirotor_layout(airframe: Airframe) -> bool:
+    """True if the airframe has the paper's layout (Eq. 2) with right-handed rotors, any arm l."""
+    if airframe.n_rotors != 3 or any(r.handedness != 1 for r in airframe.rotors):
+        return False
+    l = float(airframe.rotors[0].position[0])
+    positions, axes = _trirotor_layout(l)
+    return bool(
+        np.allclose(np.asarray(airframe.positions), positions, rtol=0.0, atol=1e-12)
+        and np.allclose(np.asarray(airframe.axes), axes, rtol=0.0, atol=1e-12)
+    )
 
 
 def _trirotor_layout(l: sp.Expr) -> tuple[list[list[sp.Expr]], list[list[int]]]:

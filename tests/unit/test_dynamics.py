@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import equinox as eqx
@@ -18,7 +19,7 @@ from trirotor import (
     preset,
     quaternion_state_from_euler_state,
 )
-from trirotor.symbolic import derive_euler_model
+from trirotor.symbolic import derive_euler_model, has_trirotor_layout
 
 CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
 
@@ -132,8 +133,6 @@ def test_symbolic_lagrangian_equals_numeric_trirotor(reaction, rotor_drag, rng):
 
 def test_symbolic_twin_with_general_inertia_and_other_layouts(rng):
     """Full (non-diagonal) J_r and D_r on the trirotor, and the quadrotor/hexarotor layouts."""
-    import dataclasses
-
     base = preset("paper")
     J = np.array([[5e-4, 2e-5, -1e-5], [2e-5, 6e-4, 3e-5], [-1e-5, 3e-5, 4.5e-4]])
     D = np.array([[5e-3, 1e-4, 0.0], [1e-4, 4e-3, -2e-4], [0.0, -2e-4, 6e-3]])
@@ -155,16 +154,14 @@ def test_symbolic_model_exports_latex_and_rejects_other_layouts():
     lagrange = derive_euler_model()
     tex = lagrange.latex()
     assert tex.startswith("\\begin{align*}") and tex.endswith("\\end{align*}")
-    assert "J_{p1}" in tex and "\\Omega_{1}" in tex
+    assert "J_{p1}" in tex and "\\dot{\\Omega}_{1}" in tex
+    assert has_trirotor_layout(preset("paper")) and not has_trirotor_layout(preset("quadrotor"))
+    with pytest.raises(ValueError, match="the model has 3 rotors, the airframe 4"):
+        lagrange.parameter_values(preset("quadrotor"))
+    three = preset("hexarotor")
+    three = dataclasses.replace(three, rotors=three.rotors[:3])
     with pytest.raises(ValueError, match="not the paper's trirotor layout"):
-        derive_euler_model().parameter_values(
-            preset("quadrotor").__class__(
-                mass=0.1,
-                inertia=np.eye(3) * 1e-3,
-                body_drag=np.zeros((3, 3)),
-                rotors=preset("quadrotor").rotors[:3],
-            )
-        )
+        lagrange.parameter_values(three)
 
 
 def test_reaction_conventions_differ_by_the_extra_torque(rng):

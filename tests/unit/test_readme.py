@@ -1,0 +1,31 @@
+"""The README's commands are the ones CI runs."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def readme_commands() -> list[str]:
+    return re.findall(r"```bash\n(.+?)\n```", (ROOT / "README.md").read_text(), flags=re.S)
+
+
+def test_ci_runs_exactly_the_readme_test_command():
+    run, test = readme_commands()[:2]
+    assert "pytest" in test and "trirotor" in run
+    ci_lines = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert ci_lines[-1] == test
+
+
+def test_readme_quickstart_runs(tmp_path, monkeypatch):
+    block = re.search(
+        r"## Quickstart\n\n```python\n(.+?)\n```", (ROOT / "README.md").read_text(), re.S
+    )
+    assert block is not None
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(block.group(1), "README quickstart", "exec"), namespace)
+    assert namespace["x_dot"].shape == (16,)
+    assert (tmp_path / "paper.toml").exists()
