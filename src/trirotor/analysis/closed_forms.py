@@ -1,0 +1,186 @@
+"""Closed forms of the symmetric trirotor's spinning hover, derived with sympy (paper Eq. 26, 29).
+
+The symmetric trirotor has the paper's layout (Eq. 2), J_r = j I, D_r = d_r I and identical
+rotors. By its cyclic symmetry the upright attitude (phi = pi/4, theta = -atan(1/sqrt(2)): the body
+diagonal vertical) with equal rotor speeds is a candidate; substituting it into the Lagrangian
+equations of :mod:`trirotor.symbolic` (not the numeric model) gives the rotor speed from the
+vertical force balance, the yaw rate from the moment balance and the torque from the rotor
+equation. Setting the yaw rate to zero gives the condition on k for a non-spinning equilibrium,
+the paper's Eq. 26.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from trirotor.airframe import Airframe
+from trirotor.dynamics import Reaction, RotorDrag
+from trirotor.symbolic import derive_euler_model, has_trirotor_layout
+
+__all__ = [
+    "PaperComparison",
+    "TrirotorClosedForm",
+    "compare_with_paper",
+    "paper_equations",
+    "trirotor_closed_form",
+]
+
+m, g, l, k, j, d_r, J_p, D_p = sp.symbols("m g l k j d_r J_p D_p", positive=True)
+Omega, psi_dot, tau = sp.symbols("Omega^* dot{psi}^* tau^*", real=True)
+UPRIGHT = (sp.pi / 4, -sp.atan(1 / sp.sqrt(2)))
+
+
+@dataclass(frozen=True)
+class TrirotorClosedForm:
+    """Omega*, psi_dot*, tau* of the upright spinning hover, and the non-spinning condition."""
+
+    reaction: Reaction
+    rotor_drag: RotorDrag
+    rotor_speed: sp.Expr
+    yaw_rate: sp.Expr
+    torque: sp.Expr
+    hover_condition: sp.Expr | None
+    """k for which psi_dot* = 0 (a true equilibrium exists), or None if no k gives one."""
+
+    def evaluate(self, airframe: Airframe) -> dict[str, float]:
+        """Numbers for a symmetric trirotor airframe (raises ValueError for any other)."""
+        values = symmetric_parameters(airframe)
+        out = {
+            "rotor_speed": float(self.rotor_speed.subs(values)),
+            "yaw_rate": float(self.yaw_rate.subs(values)),
+            "torque": float(self.torque.subs(values)),
+        }
+        if self.hover_condition is not None:
+            out["hover_thrust_coefficient"] = float(self.hover_condition.subs(values))
+        return out
+
+
+def symmetric_parameters(airframe: Airframe) -> dict[sp.Symbol, float]:
+    """Values of (m, g, l, k, j, d_r, J_p, D_p) for a symmetric trirotor."""
+    J, D = np.asarray(airframe.inertia), np.asarray(airframe.body_drag)
+    rotor = airframe.rotors[0]
+    same = all(
+        float(r.thrust_coefficient) == float(rotor.thrust_coefficient)
+        and float(r.spin_inertia) == float(rotor.spin_inertia)
+        and float(r.drag) == float(rotor.drag)
+        for r in airframe.rotors
+    )
+    if not (
+        has_trirotor_layout(airframe)
+        and same
+        and np.allclose(J, J[0, 0] * np.eye(3), rtol=1e-12, atol=0)
+        and np.allclose(D, D[0, 0] * np.eye(3), rtol=1e-12, atol=0)
+    ):
+        raise ValueError(
+            "airframe: closed forms need the symmetric trirotor (paper layout, identical rotors, "
+            "isotropic J_r and D_r)"
+        )
+    return {
+        m: float(airframe.mass),
+        g: float(airframe.gravity),
+        l: float(rotor.position[0]),
+        k: float(rotor.thrust_coefficient),
+        j: float(J[0, 0]),
+        d_r: float(D[0, 0]),
+        J_p: float(rotor.spin_inertia),
+        D_p: float(rotor.drag),
+    }
+
+
+@functools.cache
+def trirotor_closed_form(
+    reaction: Reaction = "physical", rotor_drag: RotorDrag = "absolute"
+) -> TrirotorClosedForm:
+    """Derive the closed forms from the Lagrangian model in the given conventions."""
+    lagrange = derive_euler_model(reaction=reaction, rotor_drag=rotor_drag)
+    names = {s.name: s for s in (*lagrange.parameters, *lagrange.layout_symbols)}
+    sub = {names["m"]: m, names["g"]: g, names["l"]: l}
+    for axes in ("xx", "yy", "zz"):
+        sub[names[f"J_r_{axes}"]] = j
+        sub[names[f"D_r_{axes}"]] = d_r
+    for axes in ("xy", "xz", "yz"):
+        sub[names[f"J_r_{axes}"]] = 0
+        sub[names[f"D_r_{axes}"]] = 0
+    for i in (1, 2, 3):
+        sub[names[f"k_{i}"]] = k
+        sub[names[f"J_p{i}"]] = J_p
+        sub[names[f"D_p{i}"]] = D_p
+    q, v = lagrange.coordinates, lagrange.velocities
+    state = dict(zip(q[:6], (0, 0, 0, *UPRIGHT, 0), strict=True))
+    state.update(dict.fromkeys(v[:5], 0))
+    state[v[5]] = psi_dot
+    state.update(dict.fromkeys(v[6:], Omega))
+    state.update(dict.fromkeys(lagrange.inputs, tau))
+    # q_ddot = 0 <=> forcing = 0 (M is invertible); rotor speeds positive (thrust up)
+    equations = [
+        sp.simplify(e.subs(sub).subs(state).subs(sp.Abs(Omega), Omega)) for e in lagrange.forcing
+    ]
+    equations = [e for e in equations if e != 0]
+    vertical = next(e for e in equations if e.has(g))
+    rotor_speed = next(s for s in sp.solve(vertical, Omega) if s.is_positive)
+    rest = [sp.simplify(e.subs(Omega, rotor_speed)) for e in equations if not e.has(g)]
+    solution = sp.solve(rest, [psi_dot, tau], dict=True)[0]  # linear in (psi_dot, tau)
+    yaw_rate = sp.simplify(solution[psi_dot])
+    torque = sp.simplify(solution[tau])
+    roots = [s for s in sp.solve(sp.numer(sp.together(yaw_rate)), k) if s.is_positive]
+    return TrirotorClosedForm(
+        reaction=reaction,
+        rotor_drag=rotor_drag,
+        rotor_speed=rotor_speed,
+        yaw_rate=yaw_rate,
+        torque=torque,
+        hover_condition=sp.simplify(roots[0]) if roots else None,
+    )
+
+
+def paper_equations() -> dict[str, sp.Expr]:
+    """The paper's Eq. 29 (Omega*, psi_dot*) and Eq. 26 (k), in this module's symbols.
+
+    The paper writes d_p1, d_r1, k_p1, l_1 for the (equal) rotor drag, body drag, thrust
+    coefficient and arm; the k_r in its Omega* is read as k.
+    """
+    return {
+        "Eq. 29 Omega*": sp.sqrt(g * m / (sp.sqrt(3) * k)),
+        "Eq. 29 psi_dot*": -(3 ** sp.Rational(1, 4) * D_p * sp.sqrt(g * k * m) - 2 * g * k * l * m)
+        / (2 * d_r * k),
+        "Eq. 26 k": 4 * sp.sqrt(3) * D_p**2 / (l**2 * m * g),
+    }
+
+
+@dataclass(frozen=True)
+class PaperComparison:
+    """One of the paper's closed forms against the derivation in one convention."""
+
+    equation: str
+    reaction: Reaction
+    rotor_drag: RotorDrag
+    paper: sp.Expr
+    derived: sp.Expr | None
+    agrees: bool
+    ratio: sp.Expr | None
+    """derived / paper, simplified (1 when they agree)."""
+
+
+def compare_with_paper(reaction: Reaction, rotor_drag: RotorDrag) -> list[PaperComparison]:
+    """Compare Eq. 26 and Eq. 29 with the closed forms of one convention, symbolically."""
+    cf = trirotor_closed_form(reaction, rotor_drag)
+    paper = paper_equations()
+    derived = {
+        "Eq. 29 Omega*": cf.rotor_speed,
+        "Eq. 29 psi_dot*": cf.yaw_rate,
+        "Eq. 26 k": cf.hover_condition,
+    }
+    out = []
+    for name, expr in paper.items():
+        ours = derived[name]
+        if ours is None:
+            out.append(PaperComparison(name, reaction, rotor_drag, expr, None, False, None))
+            continue
+        agrees = sp.simplify(ours - expr) == 0
+        ratio = sp.simplify(ours / expr)
+        out.append(PaperComparison(name, reaction, rotor_drag, expr, ours, bool(agrees), ratio))
+    return out

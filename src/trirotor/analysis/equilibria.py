@@ -1,0 +1,283 @@
+"""Equilibria and spinning relative equilibria of any airframe (paper Sec. 3.1, Eq. 23-29).
+
+A *relative equilibrium* (the paper's spinning hover, Eq. 29) holds the position, spins the body
+at a constant rate psi_dot* about the inertial vertical with the tilt fixed, and keeps the rotor
+speeds constant; psi is arbitrary. A *true equilibrium* is the same with psi_dot* = 0.
+
+Unknowns: the tilt (phi, theta) with psi = 0, the yaw rate (relative equilibria only) and the
+rotor speeds; the motor torques follow from Omega_dot = 0 (the rotor rows of g are invertible).
+The equations are xi_ddot = 0 and omega_dot = 0, scaled to be dimensionless (xi_ddot / g and
+J_r omega_dot / (m g L), L the largest arm). They are solved by Levenberg-Marquardt from several
+seeds; whether a solution exists is decided by the residual, which is always reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import scipy.optimize
+
+from trirotor.airframe import Airframe
+from trirotor.dynamics import (
+    EulerModel,
+    QuaternionModel,
+    Reaction,
+    RotorDrag,
+    euler_state_from_quaternion_state,
+)
+from trirotor.rotation import quaternion_from_euler
+
+__all__ = ["Equilibrium", "find_equilibrium", "find_relative_equilibrium", "vertical_in_body"]
+
+Array = jax.Array
+
+RESIDUAL_TOL = 1e-9
+"""Scaled residual below which a solution counts as an (relative) equilibrium."""
+
+
+def vertical_in_body(phi: Array | float, theta: Array | float) -> jax.Array:
+    """Body components of the inertial vertical, R^T e_z = (-s_th, c_th s_phi, c_phi c_th)."""
+    return jnp.array(
+        [-jnp.sin(theta), jnp.cos(theta) * jnp.sin(phi), jnp.cos(phi) * jnp.cos(theta)]
+    )
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """Result of :func:`find_equilibrium` / :func:`find_relative_equilibrium`.
+
+    ``exists`` is decided by ``residual < tolerance``; when it is False the other fields describe
+    the best (smallest-residual) point found, and ``message`` says so.
+    """
+
+    kind: Literal["equilibrium", "relative equilibrium"]
+    exists: bool
+    residual: float
+    tolerance: float
+    attitude: np.ndarray
+    """(phi, theta) in rad; psi is arbitrary and set to 0."""
+    yaw_rate: float
+    """psi_dot* (rad/s), 0 for a true equilibrium."""
+    rotor_speeds: np.ndarray
+    """Omega* (rad/s), relative to the body."""
+    torques: np.ndarray
+    """tau* (N m)."""
+    quaternion_state: np.ndarray
+    euler_state: np.ndarray
+    reaction: Reaction
+    rotor_drag: RotorDrag
+    seeds_tried: int
+    message: str
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def reduced_state(self) -> np.ndarray:
+        """State of the yaw-free model (:class:`trirotor.reduced.YawReducedModel`)."""
+        x = self.euler_state
+        return np.concatenate([x[0:8], x[9:]])
+
+
+class _Problem(eqx.Module):
+    model: QuaternionModel
+    spinning: bool = eqx.field(static=True)
+    rotor_scale: float = eqx.field(static=True)
+    rate_scale: float = eqx.field(static=True)
+
+    def point(self, z: Array) -> tuple[Array, Array]:
+        """(quaternion state, torques) of the unknowns z."""
+        n = self.model.n_inputs
+        phi, theta = z[0], z[1]
+        rate = z[2] * self.rate_scale if self.spinning else 0.0
+        Omega = z[-n:] * self.rotor_scale
+        e = quaternion_from_euler(jnp.array([phi, theta, 0.0]))
+        omega = rate * vertical_in_body(phi, theta)
+        x = jnp.concatenate([jnp.zeros(6), e, omega, Omega])
+        f, g = self.model.affine(x)
+        u = jnp.linalg.solve(g[13:], -f[13:])
+        return x, u
+
+    def residual(self, z: Array) -> Array:
+        af = self.model.airframe
+        x, u = self.point(z)
+        x_dot = self.model.F(x, u)
+        g_scale = jnp.where(af.gravity > 0, af.gravity, 1.0)
+        arm = jnp.maximum(jnp.max(jnp.linalg.norm(af.positions, axis=1)), 1e-3)
+        return jnp.concatenate(
+            [x_dot[3:6] / g_scale, af.inertia @ x_dot[10:13] / (af.mass * g_scale * arm)]
+        )
+
+
+def _seeds(af: Airframe, reaction: Reaction, spinning: bool, n_random: int, seed: int):
+    """Initial guesses: the thrust-weighted mean axis vertical, then random tilts."""
+    A = np.asarray(af.axes)
+    k = np.asarray(af.thrust_coefficients)
+    h = np.asarray(af.handedness)
+    b0 = (k[:, None] * A).sum(axis=0)
+    b0 = b0 / np.linalg.norm(b0) if np.linalg.norm(b0) > 0 else np.array([0.0, 0.0, 1.0])
+    g = float(af.gravity) or 1.0
+    lift = float(np.sum(k * np.abs(A @ b0))) or float(np.sum(k)) or 1.0
+    Omega_h = np.sqrt(float(af.mass) * g / lift) if lift > 0 else 1.0
+    rng = np.random.default_rng(seed)
+    tilts = [(float(np.arctan2(b0[1], b0[2])), float(-np.arcsin(np.clip(b0[0], -1, 1))))]
+    tilts += [(rng.uniform(-np.pi, np.pi), rng.uniform(-1.3, 1.3)) for _ in range(n_random)]
+    # Spin estimate: the arm moment about the vertical over the body drag about it.
+    C = np.cross(np.asarray(af.positions), A)
+    F = h * k * Omega_h**2
+    drive = float(
+        b0
+        @ (
+            C.T @ F
+            - (2.0 if reaction == "paper" else 1.0) * A.T @ (np.asarray(af.rotor_drags) * Omega_h)
+        )
+    )
+    damping = float(b0 @ np.asarray(af.body_drag) @ b0) + float(
+        np.sum(np.asarray(af.rotor_drags) * (A @ b0) ** 2)
+    )
+    rate_scale = abs(drive) / damping if damping > 0 and drive != 0 else 1.0
+    rates = [1.0, -1.0, 0.1, 0.0] if spinning else [None]
+    z0 = []
+    for phi, theta in tilts:
+        for r in rates:
+            z = [phi, theta] + ([r * np.sign(drive or 1.0)] if spinning else []) + list(h)
+            z0.append(np.array(z, dtype=float))
+    return z0, Omega_h, max(rate_scale, 1e-3), b0
+
+
+def _solve(
+    airframe: Airframe,
+    *,
+    spinning: bool,
+    reaction: Reaction,
+    rotor_drag: RotorDrag,
+    n_random: int,
+    seed: int,
+    tolerance: float,
+) -> Equilibrium:
+    model = QuaternionModel(airframe, reaction=reaction, rotor_drag=rotor_drag)
+    seeds, Omega_h, rate_scale, b0 = _seeds(airframe, reaction, spinning, n_random, seed)
+    n_primary = len(seeds) // (n_random + 1)
+    problem = _Problem(model, spinning, float(Omega_h), float(rate_scale))
+    residual = jax.jit(lambda z: problem.residual(z))
+    jacobian = jax.jit(jax.jacfwd(lambda z: problem.residual(z)))
+    candidates = []
+    for z0 in seeds:
+        # Seeds come upright first: once one of those converges, the random tilts are not needed.
+        if (
+            candidates
+            and len(candidates) >= n_primary
+            and min(c[0] for c in candidates) < tolerance
+        ):
+            break
+        method = "lm" if len(z0) <= 6 else "trf"
+        try:
+            sol = scipy.optimize.least_squares(
+                lambda z: np.asarray(residual(jnp.asarray(z))),
+                z0,
+                jac=lambda z: np.asarray(jacobian(jnp.asarray(z))),
+                method=method,
+                xtol=1e-15,
+                ftol=1e-15,
+                gtol=1e-15,
+                max_nfev=2000,
+            )
+        except ValueError:  # non-finite residual at some trial point
+            sol = None
+        r = float(np.linalg.norm(sol.fun)) if sol is not None else np.inf
+        candidates.append((r, sol.x if sol is not None else z0))
+    candidates = [c for c in candidates if np.isfinite(c[0])]
+    if not candidates:
+        raise RuntimeError("equilibrium search: every seed produced non-finite residuals")
+
+    def uprightness(z: np.ndarray) -> float:
+        return float(np.asarray(vertical_in_body(z[0], z[1])) @ b0)
+
+    found = [c for c in candidates if c[0] < tolerance]
+    if found:
+        r, z = max(
+            found, key=lambda c: (round(uprightness(c[1]), 9), -abs(c[1][2]) if spinning else 0)
+        )
+    else:
+        r, z = min(candidates, key=lambda c: c[0])
+    x, u = problem.point(jnp.asarray(z))
+    x = np.asarray(x)
+    kind = "relative equilibrium" if spinning else "equilibrium"
+    yaw_rate = float(z[2] * rate_scale) if spinning else 0.0
+    xe = np.asarray(euler_state_from_quaternion_state(jnp.asarray(x)))
+    if found:
+        message = f"{kind} found: scaled residual {r:.2e} < {tolerance:.0e}"
+    else:
+        message = (
+            f"no {kind} exists for these parameters: the smallest scaled residual over "
+            f"{len(candidates)} seeds is {r:.3e} (>= {tolerance:.0e})"
+        )
+    return Equilibrium(
+        kind=kind,
+        exists=bool(found),
+        residual=r,
+        tolerance=tolerance,
+        attitude=np.array([z[0], z[1]]),
+        yaw_rate=yaw_rate,
+        rotor_speeds=x[13:],
+        torques=np.asarray(u),
+        quaternion_state=x,
+        euler_state=xe,
+        reaction=reaction,
+        rotor_drag=rotor_drag,
+        seeds_tried=len(candidates),
+        message=message,
+    )
+
+
+def find_equilibrium(
+    airframe: Airframe,
+    *,
+    reaction: Reaction = "physical",
+    rotor_drag: RotorDrag = "absolute",
+    n_random: int = 8,
+    seed: int = 0,
+    tolerance: float = RESIDUAL_TOL,
+) -> Equilibrium:
+    """A true equilibrium (all velocities and rates zero, rotor speeds constant), or the report
+    that none exists (paper Eq. 23-26), with the smallest residual found."""
+    return _solve(
+        airframe,
+        spinning=False,
+        reaction=reaction,
+        rotor_drag=rotor_drag,
+        n_random=n_random,
+        seed=seed,
+        tolerance=tolerance,
+    )
+
+
+def find_relative_equilibrium(
+    airframe: Airframe,
+    *,
+    reaction: Reaction = "physical",
+    rotor_drag: RotorDrag = "absolute",
+    n_random: int = 8,
+    seed: int = 0,
+    tolerance: float = RESIDUAL_TOL,
+) -> Equilibrium:
+    """The spinning hover (paper Eq. 29): fixed position and tilt, constant yaw rate and rotor
+    speeds. Among solutions, the most upright one (thrust direction closest to vertical) and then
+    the slowest spin is returned."""
+    return _solve(
+        airframe,
+        spinning=True,
+        reaction=reaction,
+        rotor_drag=rotor_drag,
+        n_random=n_random,
+        seed=seed,
+        tolerance=tolerance,
+    )
+
+
+def euler_model(eq: Equilibrium, airframe: Airframe) -> EulerModel:
+    """The Euler model in the conventions of an equilibrium result."""
+    return EulerModel(airframe, reaction=eq.reaction, rotor_drag=eq.rotor_drag)

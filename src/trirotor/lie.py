@@ -1,0 +1,136 @@
+"""Lie derivatives, vector relative degree and the decoupling matrix (paper Eq. 31-36).
+
+Outputs are JAX functions h(t, x) -> (p,) with explicit time dependence allowed; the drift f(x)
+and input matrix g(x) come from a model. Every derivative is forward-mode autodiff (``jax.jvp``),
+so L_f^k h is exact to rounding for any k.
+
+    L_f h = dh/dx f + dh/dt        L_g h = dh/dx g        alpha_ij = L_g_j L_f^(r_i - 1) h_i
+    beta_i = L_f^(r_i) h_i         y_i^(r_i) = beta_i + sum_j alpha_ij u_j
+
+The paper writes Eq. 36 as a_ij = L_g_i L_f^2 h_j and Eq. 34 as u = alpha^-1 (beta - v); here
+alpha has one row per output and one column per input, and the standard form above is used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+__all__ = [
+    "Decoupling",
+    "Output",
+    "decoupling",
+    "input_lie_derivative",
+    "lie_derivative",
+    "lie_derivatives",
+    "relative_degree",
+]
+
+Output = Callable[[Array, Array], Array]
+"""An output function h(t, x) -> (p,)."""
+
+
+def lie_derivative(h: Output, f: Callable[[Array], Array]) -> Output:
+    """L_f h (t, x) = dh/dx (t, x) f(x) + dh/dt (t, x)."""
+
+    def Lfh(t: Array, x: Array) -> Array:
+        t = jnp.asarray(t, dtype=float)
+        return jax.jvp(h, (t, x), (jnp.ones_like(t), f(x)))[1]
+
+    return Lfh
+
+
+def lie_derivatives(h: Output, f: Callable[[Array], Array], order: int) -> list[Output]:
+    """[h, L_f h, ..., L_f^order h]."""
+    out = [h]
+    for _ in range(order):
+        out.append(lie_derivative(out[-1], f))
+    return out
+
+
+def input_lie_derivative(h: Output, g: Callable[[Array], Array]) -> Callable[[Array, Array], Array]:
+    """L_g h (t, x) = dh/dx g(x), shape (p, m)."""
+
+    def Lgh(t: Array, x: Array) -> Array:
+        return jax.jacfwd(h, argnums=1)(t, x) @ g(x)
+
+    return Lgh
+
+
+def relative_degree(
+    h: Output,
+    f: Callable[[Array], Array],
+    g: Callable[[Array], Array],
+    t: float,
+    x: Array,
+    *,
+    max_order: int = 6,
+    tol: float = 1e-10,
+) -> tuple[int, ...]:
+    """Relative degree of each output component at (t, x).
+
+    r_i is the first k with L_g L_f^(k-1) h_i != 0. A row counts as zero when its norm is below
+    ``tol`` times |d(L_f^(k-1) h_i)/dx| |g(x)|, i.e. when the gradient is numerically orthogonal
+    to every input direction (structural zeros are exact zeros under autodiff).
+
+    Raises:
+        ValueError: if some output does not see the input within ``max_order`` derivatives.
+    """
+    hs = lie_derivatives(h, f, max_order - 1)
+    gx = g(x)
+    g_norm = float(jnp.linalg.norm(gx))
+    p = int(jnp.size(h(t, x)))
+    degrees: list[int | None] = [None] * p
+    for k, hk in enumerate(hs):
+        grad = jax.jacfwd(hk, argnums=1)(t, x)
+        row_norms = np.asarray(jnp.linalg.norm(grad @ gx, axis=1))
+        grad_norms = np.asarray(jnp.linalg.norm(grad, axis=1))
+        for i in range(p):
+            if degrees[i] is None and row_norms[i] > tol * grad_norms[i] * g_norm:
+                degrees[i] = k + 1
+        if all(d is not None for d in degrees):
+            return tuple(int(d) for d in degrees)
+    missing = [i for i, d in enumerate(degrees) if d is None]
+    raise ValueError(f"outputs {missing}: no input appears within {max_order} derivatives")
+
+
+@dataclass(frozen=True)
+class Decoupling:
+    """alpha(t, x) (p x m) and beta(t, x) (p,) of y^(r) = beta + alpha u, and the chain states."""
+
+    degrees: tuple[int, ...]
+    alpha: Callable[[Array, Array], Float[Array, "p m"]]
+    beta: Callable[[Array, Array], Float[Array, " p"]]
+    chains: Callable[[Array, Array], Float[Array, " r"]]
+    """sigma(t, x) = [h_1, L_f h_1, ..., L_f^(r_1-1) h_1, h_2, ...] (paper Eq. 31-32)."""
+
+
+def decoupling(
+    h: Output,
+    f: Callable[[Array], Array],
+    g: Callable[[Array], Array],
+    degrees: Sequence[int],
+) -> Decoupling:
+    """Decoupling matrix and drift term for the given relative degrees (paper Eq. 35-36)."""
+    degrees = tuple(int(r) for r in degrees)
+    top = max(degrees)
+    hs = lie_derivatives(h, f, top)
+
+    def alpha(t: Array, x: Array) -> Array:
+        by_order = {r: input_lie_derivative(hs[r - 1], g)(t, x) for r in set(degrees)}
+        return jnp.stack([by_order[r][i] for i, r in enumerate(degrees)])
+
+    def beta(t: Array, x: Array) -> Array:
+        by_order = {r: hs[r](t, x) for r in set(degrees)}
+        return jnp.stack([by_order[r][i] for i, r in enumerate(degrees)])
+
+    def chains(t: Array, x: Array) -> Array:
+        values = [jnp.stack([hs[k](t, x)[i] for k in range(r)]) for i, r in enumerate(degrees)]
+        return jnp.concatenate(values)
+
+    return Decoupling(degrees=degrees, alpha=alpha, beta=beta, chains=chains)
