@@ -463,8 +463,43 @@ def _hexarotor() -> Airframe:
     )
 
 
+def _balanced_trirotor() -> Airframe:
+    """The paper's trirotor with the rotor drag that makes a non-spinning hover possible.
+
+    Identical to ``paper`` except D_p = l sqrt(k m g / sqrt(3)) = l k Omega* = 4.37e-5 N m s, the
+    condition (physical convention, derived in ``trirotor.analysis.closed_forms``; the paper's
+    Eq. 26 is the same condition in its own convention) under which each rotor's drag torque
+    cancels its arm moment at hover. That is 24 times the aerodynamic estimate of ``paper``: a
+    torque-to-thrust ratio of l = 0.15 m where propellers give 0.01-0.02 m, so it would take
+    deliberately draggy rotors (e.g. high-solidity blades or drag vanes). With it the true
+    equilibrium exists, the case Theorem 1's proof considers.
+    """
+    base = _paper_trirotor()
+    k, m, g = 1.5e-7, 0.10, 9.8
+    drag = 0.15 * math.sqrt(k * m * g / math.sqrt(3.0))
+    rotors = [
+        Rotor(
+            position=r.position,
+            axis=r.axis,
+            thrust_coefficient=r.thrust_coefficient,
+            spin_inertia=r.spin_inertia,
+            drag=drag,
+        )
+        for r in base.rotors
+    ]
+    return Airframe(
+        mass=m,
+        inertia=base.inertia,
+        body_drag=base.body_drag,
+        rotors=rotors,
+        gravity=g,
+        name="balanced",
+    )
+
+
 PRESETS: dict[str, Callable[[], Airframe]] = {
     "paper": _paper_trirotor,
+    "balanced": _balanced_trirotor,
     "quadrotor": _quadrotor,
     "hexarotor": _hexarotor,
 }

@@ -117,3 +117,79 @@ def model(
     console.print("reaction convention: {reaction}, rotor drag: {rotor_drag}".format(**options))
     if equations is not None:
         console.print(equations, markup=False, highlight=False, soft_wrap=True)
+
+
+def _complex(z: complex) -> str:
+    return f"{z.real:+.4g}{z.imag:+.4g}j" if abs(z.imag) > 0 else f"{z.real:+.4g}"
+
+
+@app.command()
+def analyze(
+    airframe: Annotated[str, typer.Argument(help="preset name or airframe TOML file")] = "paper",
+    reaction: Annotated[
+        ReactionOption, typer.Option(help="reaction-torque convention (docs/theory.md)")
+    ] = ReactionOption.physical,
+    rotor_drag: Annotated[
+        RotorDragOption, typer.Option(help="rotor drag on the absolute or relative spin rate")
+    ] = RotorDragOption.absolute,
+    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
+) -> None:
+    """Equilibria, the Theorem 1/2 verdict, controllability, relative degree, zero dynamics."""
+    from trirotor.analysis.report import analyze as run_analysis
+
+    af = _load(airframe)
+    report = run_analysis(af, reaction=reaction.value, rotor_drag=rotor_drag.value)
+    data = report.to_dict()
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+        return
+    console = Console()
+    table = Table(
+        title=f"analysis of {af.name!r} ({reaction.value} reaction, {rotor_drag.value} rotor drag)"
+    )
+    table.add_column("item")
+    table.add_column("result")
+    for key in ("equilibrium", "relative_equilibrium"):
+        e = data[key]
+        table.add_row(key.replace("_", " "), e["message"])
+        if e["exists"]:
+            table.add_row(
+                "",
+                f"phi = {e['phi']:.6f}, theta = {e['theta']:.6f} rad, "
+                f"psi_dot* = {e['yaw_rate']:.6g} rad/s, "
+                f"Omega* = {np.round(e['rotor_speeds'], 4).tolist()} rad/s, "
+                f"tau* = {np.array(e['torques']).round(9).tolist()} N m",
+            )
+    s = data["stabilizability"]
+    table.add_row("LAS verdict (Theorems 1-2)", f"{s['verdict']}: {s['reason']}")
+    if s["equilibrium_set"]:
+        E = s["equilibrium_set"]
+        table.add_row(
+            "equilibrium set",
+            f"dim {E['dimension']} (rank {E['rank']}, tol {E['tolerance']:.2e}), singular values "
+            f"{np.array(E['singular_values']).round(6).tolist()}",
+        )
+    c = data["controllability"]
+    if c:
+        table.add_row(
+            "controllability (yaw-free)",
+            f"{c['n_states']} states: Kalman rank {c['kalman_rank']} (smallest singular value "
+            f"{c['kalman_singular_values'][-1]:.3e}, tol {c['kalman_tolerance']:.1e}), PBH rank "
+            f"{c['pbh_rank']} (min margin {c['pbh_min_margin']:.3e})",
+        )
+    o = data["output"]
+    table.add_row(
+        "position output", f"relative degree {o['relative_degree']}, alpha rank {o['alpha_rank']}"
+    )
+    table.add_row("alpha singular set", o["alpha_singular_set"])
+    z = report.zero_dynamics
+    if z is not None:
+        eig = ", ".join(_complex(v) for v in z.eigenvalues)
+        table.add_row(
+            "zero dynamics",
+            f"dim {z.dimension}, eigenvalues {eig}; {'stable' if z.stable else 'UNSTABLE'} "
+            f"(max Re {z.max_real_part:+.4g}, psi's structural 0 excluded)",
+        )
+    for p in report.paper_comparison or []:
+        table.add_row(p.equation, ("agrees" if p.agrees else f"differs: derived/paper = {p.ratio}"))
+    console.print(table)

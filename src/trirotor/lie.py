@@ -87,7 +87,7 @@ def relative_degree(
     p = int(jnp.size(h(t, x)))
     degrees: list[int | None] = [None] * p
     for k, hk in enumerate(hs):
-        grad = jax.jacfwd(hk, argnums=1)(t, x)
+        grad = jax.jit(jax.jacfwd(hk, argnums=1))(t, x)
         row_norms = np.asarray(jnp.linalg.norm(grad @ gx, axis=1))
         grad_norms = np.asarray(jnp.linalg.norm(grad, axis=1))
         for i in range(p):

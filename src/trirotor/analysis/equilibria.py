@@ -85,8 +85,8 @@ class Equilibrium:
 class _Problem(eqx.Module):
     model: QuaternionModel
     spinning: bool = eqx.field(static=True)
-    rotor_scale: float = eqx.field(static=True)
-    rate_scale: float = eqx.field(static=True)
+    rotor_scale: Array
+    rate_scale: Array
 
     def point(self, z: Array) -> tuple[Array, Array]:
         """(quaternion state, torques) of the unknowns z."""
@@ -110,6 +110,16 @@ class _Problem(eqx.Module):
         return jnp.concatenate(
             [x_dot[3:6] / g_scale, af.inertia @ x_dot[10:13] / (af.mass * g_scale * arm)]
         )
+
+
+@eqx.filter_jit
+def _residual(problem: _Problem, z: Array) -> Array:
+    return problem.residual(z)
+
+
+@eqx.filter_jit
+def _jacobian(problem: _Problem, z: Array) -> Array:
+    return jax.jacfwd(problem.residual)(z)
 
 
 def _seeds(af: Airframe, reaction: Reaction, spinning: bool, n_random: int, seed: int):
@@ -161,9 +171,7 @@ def _solve(
     model = QuaternionModel(airframe, reaction=reaction, rotor_drag=rotor_drag)
     seeds, Omega_h, rate_scale, b0 = _seeds(airframe, reaction, spinning, n_random, seed)
     n_primary = len(seeds) // (n_random + 1)
-    problem = _Problem(model, spinning, float(Omega_h), float(rate_scale))
-    residual = jax.jit(lambda z: problem.residual(z))
-    jacobian = jax.jit(jax.jacfwd(lambda z: problem.residual(z)))
+    problem = _Problem(model, spinning, jnp.asarray(Omega_h), jnp.asarray(rate_scale))
     candidates = []
     for z0 in seeds:
         # Seeds come upright first: once one of those converges, the random tilts are not needed.
@@ -176,9 +184,9 @@ def _solve(
         method = "lm" if len(z0) <= 6 else "trf"
         try:
             sol = scipy.optimize.least_squares(
-                lambda z: np.asarray(residual(jnp.asarray(z))),
+                lambda z: np.asarray(_residual(problem, jnp.asarray(z))),
                 z0,
-                jac=lambda z: np.asarray(jacobian(jnp.asarray(z))),
+                jac=lambda z: np.asarray(_jacobian(problem, jnp.asarray(z))),
                 method=method,
                 xtol=1e-15,
                 ftol=1e-15,

@@ -1,0 +1,183 @@
+"""`analyze`: every Section-3 analysis of one airframe in one result object."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+
+from trirotor.airframe import Airframe
+from trirotor.analysis import closed_forms
+from trirotor.analysis.controllability import (
+    ControllabilityReport,
+    controllability,
+    yaw_free_linearization,
+)
+from trirotor.analysis.equilibria import (
+    Equilibrium,
+    find_equilibrium,
+    find_relative_equilibrium,
+)
+from trirotor.analysis.stabilizability import StabilizabilityVerdict, stabilizability
+from trirotor.analysis.zero_dynamics import ZeroDynamics, position_decoupling, zero_dynamics
+from trirotor.dynamics import EulerModel, Reaction, RotorDrag
+
+__all__ = ["AnalysisReport", "analyze"]
+
+
+@dataclass(frozen=True)
+class AnalysisReport:
+    """Equilibria, Theorem 1/2 verdict, controllability, output structure, zero dynamics."""
+
+    airframe: Airframe
+    reaction: Reaction
+    rotor_drag: RotorDrag
+    equilibrium: Equilibrium
+    relative_equilibrium: Equilibrium
+    verdict: StabilizabilityVerdict
+    controllability: ControllabilityReport | None
+    relative_degree: tuple[int, ...] | None
+    alpha_rank: int | None
+    alpha_singular_set: str
+    zero_dynamics: ZeroDynamics | None
+    closed_form: dict[str, float] | None
+    paper_comparison: list[closed_forms.PaperComparison] | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready numbers (complex numbers as [re, im])."""
+
+        def eq(e: Equilibrium) -> dict[str, Any]:
+            return {
+                "kind": e.kind,
+                "exists": e.exists,
+                "residual": e.residual,
+                "tolerance": e.tolerance,
+                "message": e.message,
+                "phi": float(e.attitude[0]),
+                "theta": float(e.attitude[1]),
+                "yaw_rate": e.yaw_rate,
+                "rotor_speeds": e.rotor_speeds.tolist(),
+                "torques": e.torques.tolist(),
+            }
+
+        def cplx(z: np.ndarray) -> list[list[float]]:
+            return [[float(v.real), float(v.imag)] for v in np.asarray(z, dtype=complex)]
+
+        v = self.verdict
+        E = v.equilibrium_set
+        c = self.controllability
+        z = self.zero_dynamics
+        return {
+            "airframe": self.airframe.name,
+            "reaction": self.reaction,
+            "rotor_drag": self.rotor_drag,
+            "equilibrium": eq(self.equilibrium),
+            "relative_equilibrium": eq(self.relative_equilibrium),
+            "stabilizability": {
+                "verdict": v.verdict,
+                "reason": v.reason,
+                "necessary_condition_holds": v.necessary_condition_holds,
+                "n_inputs": v.n_inputs,
+                "equilibrium_set": None
+                if E is None
+                else {
+                    "dimension": E.dimension,
+                    "rank": E.rank,
+                    "directions": list(E.directions),
+                    "singular_values": E.singular_values.tolist(),
+                    "tolerance": E.tolerance,
+                },
+            },
+            "controllability": None
+            if c is None
+            else {
+                "model": "yaw-free, at the relative equilibrium",
+                "n_states": c.n_states,
+                "kalman_rank": c.kalman_rank,
+                "kalman_singular_values": c.kalman_singular_values.tolist(),
+                "kalman_tolerance": c.kalman_tolerance,
+                "pbh_rank": c.pbh_rank,
+                "pbh_min_margin": float(c.pbh_margins.min()),
+                "uncontrollable_modes": cplx(c.uncontrollable_modes),
+            },
+            "output": {
+                "relative_degree": None
+                if self.relative_degree is None
+                else list(self.relative_degree),
+                "alpha_rank": self.alpha_rank,
+                "alpha_singular_set": self.alpha_singular_set,
+            },
+            "zero_dynamics": None
+            if z is None
+            else {
+                "dimension": z.dimension,
+                "eigenvalues": cplx(z.eigenvalues),
+                "max_real_part": z.max_real_part,
+                "stable": z.stable,
+            },
+            "closed_form": self.closed_form,
+            "paper_comparison": None
+            if self.paper_comparison is None
+            else [
+                {
+                    "equation": p.equation,
+                    "agrees": p.agrees,
+                    "paper": str(p.paper),
+                    "derived": None if p.derived is None else str(p.derived),
+                    "ratio": None if p.ratio is None else str(p.ratio),
+                }
+                for p in self.paper_comparison
+            ],
+        }
+
+
+def analyze(
+    airframe: Airframe, *, reaction: Reaction = "physical", rotor_drag: RotorDrag = "absolute"
+) -> AnalysisReport:
+    """Run every analysis of paper Sec. 3 on an airframe."""
+    eq = find_equilibrium(airframe, reaction=reaction, rotor_drag=rotor_drag)
+    rel = find_relative_equilibrium(airframe, reaction=reaction, rotor_drag=rotor_drag)
+    verdict = stabilizability(airframe, equilibrium=eq)
+    ctrb = controllability(yaw_free_linearization(airframe, rel)) if rel.exists else None
+    degrees = alpha_rank = zd = None
+    singular_set = "not computed (no relative equilibrium)"
+    if rel.exists:
+        model = EulerModel(airframe, reaction=reaction, rotor_drag=rotor_drag)
+        x = jnp.asarray(rel.euler_state)
+        dec = position_decoupling(model, x)
+        degrees = dec.degrees
+        alpha = np.asarray(dec.alpha(0.0, x))
+        alpha_rank = int(np.linalg.matrix_rank(alpha))
+        if degrees == (3, 3, 3) and airframe.n_rotors == 3:
+            singular_set = (
+                "alpha = R A diag(2 k_i |Omega_i|) J_Omega / m with J_Omega invertible: "
+                "singular exactly where some rotor speed Omega_i = 0"
+            )
+            zd = zero_dynamics(airframe, rel)
+        else:
+            singular_set = (
+                f"relative degree {degrees} with {airframe.n_rotors} inputs: the position output "
+                "is not a square decoupled output here; zero dynamics not computed"
+            )
+    try:
+        form = closed_forms.trirotor_closed_form(reaction, rotor_drag).evaluate(airframe)
+        comparison = closed_forms.compare_with_paper(reaction, rotor_drag)
+    except ValueError:  # not a symmetric trirotor
+        form = comparison = None
+    return AnalysisReport(
+        airframe=airframe,
+        reaction=reaction,
+        rotor_drag=rotor_drag,
+        equilibrium=eq,
+        relative_equilibrium=rel,
+        verdict=verdict,
+        controllability=ctrb,
+        relative_degree=degrees,
+        alpha_rank=alpha_rank,
+        alpha_singular_set=singular_set,
+        zero_dynamics=zd,
+        closed_form=form,
+        paper_comparison=comparison,
+    )

@@ -1,0 +1,218 @@
+"""Output structure and zero dynamics of the position output (paper Eq. 31-33, 42-43).
+
+For the position output h = xi - xi_ref the relative degree is 3 per component (torque -> rotor
+speed -> thrust -> acceleration, Sec. 2.1.3), so 9 of the 12 + n states are the integrator chains
+sigma and n + 3 remain: the zero dynamics, 6-dimensional for the trirotor (attitude and its rates;
+yaw enters only through its rate). They are computed on the yaw-free model, where the spinning
+hover is an equilibrium: with u* = -alpha^-1 beta the closed loop leaves the zero-output manifold
+Z* = {sigma = 0} invariant, and its Jacobian restricted to the tangent space of Z* (the kernel of
+d sigma) is the linearized zero dynamics. psi adds one structural zero eigenvalue.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import sympy as sp
+
+from trirotor.airframe import Airframe
+from trirotor.analysis.equilibria import Equilibrium
+from trirotor.dynamics import EulerModel, Reaction, RotorDrag
+from trirotor.lie import Decoupling, decoupling, relative_degree
+from trirotor.reduced import YawReducedModel
+
+__all__ = [
+    "MAP_PARAMETERS",
+    "ZeroDynamics",
+    "ZeroDynamicsMap",
+    "alpha_singular_rotors",
+    "position_decoupling",
+    "zero_dynamics",
+    "zero_dynamics_jacobian",
+    "zero_dynamics_map",
+]
+
+
+def _position(t: jax.Array, x: jax.Array) -> jax.Array:
+    del t
+    return x[0:3]  # e = Rz(psi)^T (xi - xi_ref) in the yaw-free model; xi - xi_ref in Euler form
+
+
+def position_decoupling(model: EulerModel | YawReducedModel, x: jax.Array) -> Decoupling:
+    """Relative degree and decoupling of the position output at x (Euler or yaw-free model)."""
+    degrees = relative_degree(_position, model.f, model.g, 0.0, x)
+    return decoupling(_position, model.f, model.g, degrees)
+
+
+def alpha_singular_rotors(
+    airframe: Airframe, x_euler: np.ndarray, *, rtol: float = 1e-12
+) -> list[int]:
+    """Rotors (1-based) whose speed is zero at x: exactly where alpha of the position output is
+    singular, since alpha = R A diag(2 k_i |Omega_i|) J_Omega / m with J_Omega invertible."""
+    Omega = np.asarray(x_euler)[12:]
+    scale = max(float(np.max(np.abs(Omega))), 1.0)
+    return [i + 1 for i, w in enumerate(Omega) if abs(w) <= rtol * scale]
+
+
+@dataclass(frozen=True)
+class ZeroDynamics:
+    """Linearized zero dynamics of the position output at a (relative) equilibrium."""
+
+    relative_degree: tuple[int, ...]
+    dimension: int
+    """n_states - sum(r) of the full Euler model (6 for the trirotor)."""
+    eigenvalues: np.ndarray
+    """The dimension - 1 eigenvalues on the yaw-free model, plus the structural 0 of psi."""
+    alpha_singular_values: np.ndarray
+    invariance_defect: float
+    """|A_cl N - N A_zd| / |A_cl|: how exactly T Z* is invariant (a self-check, ~1e-12)."""
+
+    @property
+    def max_real_part(self) -> float:
+        """Largest real part, the structural psi eigenvalue excluded."""
+        return float(np.max(self.eigenvalues[:-1].real))
+
+    @property
+    def stable(self) -> bool:
+        """All eigenvalues but psi's have negative real part."""
+        return self.max_real_part < 0
+
+
+def zero_dynamics_jacobian(
+    reduced: YawReducedModel, x: jax.Array, degrees: tuple[int, ...]
+) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+    """(A_zd, alpha, A_cl, N) at x, N an orthonormal basis of T Z*; JAX-traceable (vmaps)."""
+    dec = decoupling(_position, reduced.f, reduced.g, degrees)
+
+    def closed_loop(z: jax.Array) -> jax.Array:
+        u = jnp.linalg.solve(dec.alpha(0.0, z), -dec.beta(0.0, z))
+        return reduced.F(z, u)
+
+    A_cl = jax.jacfwd(closed_loop)(x)
+    dsigma = jax.jacfwd(lambda z: dec.chains(0.0, z))(x)
+    r = sum(degrees)
+    _, _, Vt = jnp.linalg.svd(dsigma)
+    N = Vt[r:].T  # orthonormal basis of T Z*
+    return N.T @ A_cl @ N, dec.alpha(0.0, x), A_cl, N
+
+
+def zero_dynamics(airframe: Airframe, eq: Equilibrium) -> ZeroDynamics:
+    """Zero dynamics of the position output at a spinning (or true) equilibrium."""
+    euler = EulerModel(airframe, reaction=eq.reaction, rotor_drag=eq.rotor_drag)
+    reduced = YawReducedModel(euler)
+    x = jnp.asarray(eq.reduced_state)
+    degrees = relative_degree(_position, reduced.f, reduced.g, 0.0, x)
+    A_zd, alpha, A_cl, N = eqx.filter_jit(zero_dynamics_jacobian)(reduced, x, degrees)
+    defect = float(jnp.linalg.norm(A_cl @ N - N @ A_zd) / jnp.linalg.norm(A_cl))
+    eigenvalues = np.concatenate([np.asarray(jnp.linalg.eigvals(A_zd)), [0.0]])
+    order = np.argsort(-eigenvalues[:-1].real)
+    return ZeroDynamics(
+        relative_degree=degrees,
+        dimension=euler.n_states - sum(degrees),
+        eigenvalues=np.concatenate([eigenvalues[:-1][order], [0.0]]),
+        alpha_singular_values=np.asarray(jnp.linalg.svd(alpha, compute_uv=False)),
+        invariance_defect=defect,
+    )
+
+
+MAP_PARAMETERS = {
+    "d_r": "body drag D_r = d_r I (N m s)",
+    "j": "body inertia J_r = j I (kg m^2)",
+    "D_p": "rotor drag (N m s)",
+    "J_p": "rotor spin inertia (kg m^2)",
+    "k": "thrust coefficient (N s^2)",
+    "m": "mass (kg)",
+}
+
+
+def _with_parameter(af: Airframe, name: str, value: jax.Array) -> Airframe:
+    if name == "d_r":
+        return eqx.tree_at(lambda a: a.body_drag, af, value * jnp.eye(3))
+    if name == "j":
+        return eqx.tree_at(lambda a: a.inertia, af, value * jnp.eye(3))
+    if name == "m":
+        return eqx.tree_at(lambda a: a.mass, af, value)
+    field = {"D_p": "drag", "J_p": "spin_inertia", "k": "thrust_coefficient"}[name]
+    return eqx.tree_at(lambda a: [getattr(r, field) for r in a.rotors], af, [value] * af.n_rotors)
+
+
+@dataclass(frozen=True)
+class ZeroDynamicsMap:
+    """Largest real part of the zero-dynamics eigenvalues on a parameter grid."""
+
+    x_name: str
+    x_values: np.ndarray
+    y_name: str
+    y_values: np.ndarray
+    max_real_part: np.ndarray
+    """Shape (len(y_values), len(x_values))."""
+    yaw_rate: np.ndarray
+    reaction: str
+    rotor_drag: str
+
+
+def zero_dynamics_map(
+    airframe: Airframe,
+    x: tuple[str, np.ndarray],
+    y: tuple[str, np.ndarray],
+    *,
+    reaction: Reaction = "physical",
+    rotor_drag: RotorDrag = "absolute",
+) -> ZeroDynamicsMap:
+    """Max real part of the position-output zero dynamics over two parameters of a symmetric
+    trirotor (names in ``MAP_PARAMETERS``), vectorized with jax.vmap in one compiled call.
+
+    The spinning hover at each grid point comes from the sympy closed forms
+    (:mod:`trirotor.analysis.closed_forms`), which is what makes the sweep vectorizable.
+    """
+    from trirotor.analysis import closed_forms as cf
+
+    for name, _ in (x, y):
+        if name not in MAP_PARAMETERS:
+            raise ValueError(f"parameter {name!r}: valid names are {sorted(MAP_PARAMETERS)}")
+    cf.symmetric_parameters(airframe)  # raises for a non-symmetric airframe
+    form = cf.trirotor_closed_form(reaction, rotor_drag)
+    symbols = (cf.m, cf.g, cf.l, cf.k, cf.j, cf.d_r, cf.J_p, cf.D_p)
+    Omega_fn = sp.lambdify(symbols, form.rotor_speed, "jax")
+    rate_fn = sp.lambdify(symbols, form.yaw_rate, "jax")
+    base = cf.symmetric_parameters(airframe)
+    phi, theta = np.pi / 4, -np.arctan(1 / np.sqrt(2.0))
+    reduced0 = YawReducedModel(EulerModel(airframe, reaction=reaction, rotor_drag=rotor_drag))
+
+    def point(xv: jax.Array, yv: jax.Array) -> tuple[jax.Array, jax.Array]:
+        af = _with_parameter(_with_parameter(airframe, x[0], xv), y[0], yv)
+        values = dict(base)
+        values[getattr(cf, x[0])] = xv
+        values[getattr(cf, y[0])] = yv
+        args = [values[s] for s in symbols]
+        Omega, rate = Omega_fn(*args), rate_fn(*args)
+        state = jnp.concatenate(
+            [
+                jnp.zeros(6),
+                jnp.array([phi, theta, 0.0, 0.0]),
+                jnp.atleast_1d(rate),
+                jnp.full(3, Omega),
+            ]
+        )
+        reduced = eqx.tree_at(lambda r: r.model.airframe, reduced0, af)
+        A_zd = zero_dynamics_jacobian(reduced, state, (3, 3, 3))[0]
+        return jnp.max(jnp.linalg.eigvals(A_zd).real), rate
+
+    xs, ys = np.asarray(x[1], dtype=float), np.asarray(y[1], dtype=float)
+    X, Y = np.meshgrid(xs, ys)
+    grid = eqx.filter_jit(jax.vmap(point))
+    max_re, rates = grid(jnp.asarray(X.ravel()), jnp.asarray(Y.ravel()))
+    return ZeroDynamicsMap(
+        x_name=x[0],
+        x_values=xs,
+        y_name=y[0],
+        y_values=ys,
+        max_real_part=np.asarray(max_re).reshape(X.shape),
+        yaw_rate=np.asarray(rates).reshape(X.shape),
+        reaction=reaction,
+        rotor_drag=rotor_drag,
+    )
