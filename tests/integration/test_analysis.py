@@ -1,0 +1,206 @@
+"""Paper Sec. 3: equilibria, closed forms, Theorems 1-2, controllability (Eq. 30), zero dynamics."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import control
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import sympy as sp
+from typer.testing import CliRunner
+
+from tests.conftest import integrate
+from trirotor import EulerModel, QuaternionModel, preset
+from trirotor.analysis import find_relative_equilibrium
+from trirotor.analysis.closed_forms import compare_with_paper, trirotor_closed_form
+from trirotor.analysis.controllability import (
+    controllability,
+    euler_linearization,
+    scaled,
+    yaw_free_linearization,
+)
+from trirotor.analysis.stabilizability import random_equilibrium_airframe, stabilizability
+from trirotor.analysis.zero_dynamics import (
+    alpha_singular_rotors,
+    position_decoupling,
+    zero_dynamics,
+    zero_dynamics_map,
+)
+from trirotor.cli import app
+from trirotor.control import lqr
+from trirotor.rotation import rotation_matrix_from_quaternion
+
+CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
+
+
+@pytest.fixture(scope="module")
+def relative_equilibria():
+    return {
+        (name, r, d): find_relative_equilibrium(preset(name), reaction=r, rotor_drag=d)
+        for name in ("paper", "balanced")
+        for r, d in CONVENTIONS
+    }
+
+
+@pytest.mark.parametrize("name", ["paper", "balanced"])
+@pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
+def test_closed_forms_equal_root_finder(name, reaction, rotor_drag, relative_equilibria):
+    eq = relative_equilibria[(name, reaction, rotor_drag)]
+    assert eq.exists and eq.residual < 1e-12
+    closed = trirotor_closed_form(reaction, rotor_drag).evaluate(preset(name))
+    np.testing.assert_allclose(eq.rotor_speeds, closed["rotor_speed"], rtol=1e-9)
+    np.testing.assert_allclose(eq.torques, closed["torque"], rtol=1e-9)
+    np.testing.assert_allclose(eq.yaw_rate, closed["yaw_rate"], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(eq.attitude, [np.pi / 4, -np.arctan(1 / np.sqrt(2))], atol=1e-9)
+
+
+def test_relative_equilibrium_is_a_steady_spin_of_the_full_model(relative_equilibria):
+    """Integrated from the spinning hover with constant torques, nothing moves but psi."""
+    eq = relative_equilibria[("paper", "physical", "absolute")]
+    model = QuaternionModel(preset("paper"))
+    u = jnp.asarray(eq.torques)
+    ts, xs = integrate(lambda t, x: model.F(x, u), jnp.asarray(eq.quaternion_state), 1.0, n_save=5)
+    np.testing.assert_allclose(xs[:, 0:6], 0.0, atol=1e-9)
+    np.testing.assert_allclose(xs[:, 10:], np.broadcast_to(xs[0, 10:], xs[:, 10:].shape), rtol=1e-9)
+    # the attitude is R(t) = Rz(psi_dot* t) R(0): a spin about the inertial vertical
+    R = np.asarray(jax.vmap(rotation_matrix_from_quaternion)(jnp.asarray(xs[:, 6:10])))
+    for t, Rt in zip(ts, R, strict=True):
+        c, s = np.cos(eq.yaw_rate * t), np.sin(eq.yaw_rate * t)
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        np.testing.assert_allclose(Rt, Rz @ R[0], atol=1e-9)
+
+
+def test_paper_comparison():
+    """Eq. 29's Omega* holds in every convention; Eq. 26 is exactly the paper convention's
+    non-spinning condition; Eq. 29's psi_dot* matches none of the four models."""
+    for reaction, rotor_drag in CONVENTIONS:
+        result = {c.equation: c for c in compare_with_paper(reaction, rotor_drag)}
+        assert result["Eq. 29 Omega*"].agrees
+        assert not result["Eq. 29 psi_dot*"].agrees
+        assert result["Eq. 26 k"].agrees == ((reaction, rotor_drag) == ("paper", "absolute"))
+    physical = {c.equation: c for c in compare_with_paper("physical", "absolute")}
+    assert physical["Eq. 26 k"].ratio == sp.Rational(1, 4)  # the physical k is a quarter of Eq. 26
+    assert trirotor_closed_form("physical", "relative").hover_condition is None
+
+
+def test_trirotor_theorem_1(relative_equilibria):
+    paper = stabilizability(preset("paper"))
+    assert not paper.equilibrium.exists and paper.verdict == "not LAS: no equilibrium exists"
+    assert paper.equilibrium.residual > 0.1
+    balanced = stabilizability(preset("balanced"))
+    E = balanced.equilibrium_set
+    assert balanced.equilibrium.exists
+    assert (
+        E.dimension == 4 and set(E.directions) == {"x", "y", "z", "psi"} and E.spanned_by_directions
+    )
+    assert E.singular_values[E.rank - 1] > 1e3 * E.tolerance  # a clear gap
+    assert not balanced.necessary_condition_holds
+    assert balanced.verdict == "not LAS by any continuous time-invariant state feedback"
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_theorem_2_random_three_input_layouts(seed):
+    af = random_equilibrium_airframe(seed)
+    verdict = stabilizability(af)
+    assert verdict.equilibrium.exists
+    assert verdict.equilibrium_set.dimension >= 4
+    assert {"x", "y", "z", "psi"} <= set(verdict.equilibrium_set.directions)
+    assert not verdict.necessary_condition_holds
+
+
+def test_quadrotor_condition_holds_and_lqr_stabilizes():
+    af = preset("quadrotor")
+    verdict = stabilizability(af)
+    assert verdict.necessary_condition_holds and verdict.equilibrium_set.dimension == 4
+    lin = euler_linearization(af, verdict.equilibrium)
+    design = lqr(lin)
+    assert design.stable and np.max(design.closed_loop_eigenvalues.real) < -0.1
+
+
+@pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
+def test_eq_30_yaw_free_rank_14(reaction, rotor_drag, relative_equilibria):
+    af = preset("paper")
+    lin = yaw_free_linearization(af, relative_equilibria[("paper", reaction, rotor_drag)])
+    report = controllability(lin)
+    assert report.n_states == 14
+    assert report.kalman_rank == 14 and report.pbh_rank == 14 and report.controllable
+    A, B = scaled(lin)
+    assert np.linalg.matrix_rank(control.ctrb(A, B)) == 14  # python-control's Kalman matrix
+    sys = lin.state_space()
+    assert (
+        sys.nstates == 14 and sys.state_labels[10] == "psi_dot" and sys.input_labels[0] == "tau_1"
+    )
+
+
+def test_relative_degree_alpha_singular_set_and_zero_dynamics(relative_equilibria):
+    af = preset("paper")
+    eq = relative_equilibria[("paper", "physical", "absolute")]
+    model = EulerModel(af)
+    x = jnp.asarray(eq.euler_state)
+    dec = position_decoupling(model, x)
+    assert dec.degrees == (3, 3, 3)
+    s = np.linalg.svd(np.asarray(dec.alpha(0.0, x)), compute_uv=False)
+    assert s[-1] > 1e-6 * s[0] and alpha_singular_rotors(af, eq.euler_state) == []
+    for i in range(
+        3
+    ):  # a rotor speed of zero: rank loss; near it, smallest singular value ~ |Omega_i|
+        for speed, singular in ((0.0, True), (1e-3, False)):
+            xs = x.at[12 + i].set(speed)
+            sv = np.linalg.svd(np.asarray(dec.alpha(0.0, xs)), compute_uv=False)
+            assert (sv[-1] <= 1e-14 * sv[0]) == singular
+            assert alpha_singular_rotors(af, np.asarray(xs)) == ([i + 1] if singular else [])
+        near = np.linalg.svd(np.asarray(dec.alpha(0.0, x.at[12 + i].set(1.0))), compute_uv=False)
+        far = np.linalg.svd(np.asarray(dec.alpha(0.0, x.at[12 + i].set(2.0))), compute_uv=False)
+        np.testing.assert_allclose(far[-1] / near[-1], 2.0, rtol=1e-3)  # linear in |Omega_i|
+    zd = zero_dynamics(af, eq)
+    assert zd.dimension == 6 and len(zd.eigenvalues) == 6
+    assert zd.invariance_defect < 1e-10
+    assert zd.eigenvalues[-1] == 0.0
+
+
+def test_zero_dynamics_map_agrees_with_pointwise_analysis(relative_equilibria):
+    af = preset("paper")
+    d_r, j = float(af.body_drag[0, 0]), float(af.inertia[0, 0])
+    grid = zero_dynamics_map(af, ("d_r", np.array([d_r, 3 * d_r])), ("j", np.array([j, j / 4])))
+    pointwise = zero_dynamics(af, relative_equilibria[("paper", "physical", "absolute")])
+    np.testing.assert_allclose(grid.max_real_part[0, 0], pointwise.max_real_part, rtol=1e-8)
+    np.testing.assert_allclose(
+        grid.yaw_rate[0, 0],
+        relative_equilibria[("paper", "physical", "absolute")].yaw_rate,
+        rtol=1e-10,
+    )
+    assert grid.max_real_part.shape == (2, 2)
+    # more body drag and less inertia stabilise this vehicle's zero dynamics
+    assert grid.max_real_part[0, 0] > 0 > grid.max_real_part[1, 1]
+
+
+def test_analyze_cli_json_and_text():
+    runner = CliRunner()
+    result = runner.invoke(app, ["analyze", "paper", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["equilibrium"]["exists"] is False
+    assert data["relative_equilibrium"]["exists"] is True
+    assert data["relative_equilibrium"]["yaw_rate"] == pytest.approx(
+        data["closed_form"]["yaw_rate"], rel=1e-9
+    )
+    assert (
+        data["controllability"]["kalman_rank"] == 14 and data["controllability"]["pbh_rank"] == 14
+    )
+    assert data["output"]["relative_degree"] == [3, 3, 3]
+    assert (
+        data["zero_dynamics"]["dimension"] == 6 and len(data["zero_dynamics"]["eigenvalues"]) == 6
+    )
+    assert data["stabilizability"]["verdict"] == "not LAS: no equilibrium exists"
+    assert {p["equation"] for p in data["paper_comparison"]} == {
+        "Eq. 29 Omega*",
+        "Eq. 29 psi_dot*",
+        "Eq. 26 k",
+    }
+    text = runner.invoke(app, ["analyze", "balanced"])
+    assert text.exit_code == 0
+    assert "x, y, z, psi" in text.stdout and "zero dynamics" in text.stdout
