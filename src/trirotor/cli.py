@@ -36,6 +36,16 @@ class RotorDragOption(StrEnum):
     relative = "relative"
 
 
+AirframeArg = Annotated[str, typer.Argument(help="preset name or airframe TOML file")]
+JsonOption = Annotated[bool, typer.Option("--json", help="machine-readable output")]
+ReactionArg = Annotated[
+    ReactionOption, typer.Option(help="reaction-torque convention (docs/theory.md)")
+]
+RotorDragArg = Annotated[
+    RotorDragOption, typer.Option(help="rotor drag on the absolute or relative spin rate")
+]
+
+
 def _load(spec: str) -> Airframe:
     try:
         return resolve_airframe(spec)
@@ -77,17 +87,13 @@ def _state_table(names_e: tuple[str, ...], names_q: tuple[str, ...]) -> Table:
 
 @app.command()
 def model(
-    airframe: Annotated[str, typer.Argument(help="preset name or airframe TOML file")] = "paper",
+    airframe: AirframeArg = "paper",
     latex: Annotated[
         bool, typer.Option("--latex", help="also print the Lagrangian state equations (LaTeX)")
     ] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
-    reaction: Annotated[
-        ReactionOption, typer.Option(help="reaction-torque convention (docs/theory.md)")
-    ] = ReactionOption.physical,
-    rotor_drag: Annotated[
-        RotorDragOption, typer.Option(help="rotor drag on the absolute or relative spin rate")
-    ] = RotorDragOption.absolute,
+    as_json: JsonOption = False,
+    reaction: ReactionArg = ReactionOption.physical,
+    rotor_drag: RotorDragArg = RotorDragOption.absolute,
 ) -> None:
     """Show an airframe, its state layout and (with --latex) its equations of motion."""
     af = _load(airframe)
@@ -125,14 +131,10 @@ def _complex(z: complex) -> str:
 
 @app.command()
 def analyze(
-    airframe: Annotated[str, typer.Argument(help="preset name or airframe TOML file")] = "paper",
-    reaction: Annotated[
-        ReactionOption, typer.Option(help="reaction-torque convention (docs/theory.md)")
-    ] = ReactionOption.physical,
-    rotor_drag: Annotated[
-        RotorDragOption, typer.Option(help="rotor drag on the absolute or relative spin rate")
-    ] = RotorDragOption.absolute,
-    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
+    airframe: AirframeArg = "paper",
+    reaction: ReactionArg = ReactionOption.physical,
+    rotor_drag: RotorDragArg = RotorDragOption.absolute,
+    as_json: JsonOption = False,
 ) -> None:
     """Equilibria, the Theorem 1/2 verdict, controllability, relative degree, zero dynamics."""
     from trirotor.analysis.report import analyze as run_analysis
