@@ -497,9 +497,32 @@ def _balanced_trirotor() -> Airframe:
     )
 
 
+def _stable_trirotor() -> Airframe:
+    """The paper's trirotor with three times the body rotational drag: D_r = 1.5e-2 I N m s.
+
+    With the default D_r = 5e-3 I the zero dynamics of the position output at the upright
+    spinning hover are unstable (+1.8 +- 34.8j); the vectorized map of
+    ``trirotor.analysis.zero_dynamics.zero_dynamics_map`` over (D_r, J_r) shows them stable for
+    D_r above about 9.5e-3 I at this J_r. 1.5e-2 I keeps a margin (max real part about -2.5) and
+    slows the hover spin to 9.4 rad/s. Every other number is the ``paper`` preset's. Building it
+    would take about three times the rotational damping of a bare 0.1 kg frame at 0.15 m arms,
+    e.g. drag plates or ducts at the arm tips.
+    """
+    base = _paper_trirotor()
+    return Airframe(
+        mass=base.mass,
+        inertia=base.inertia,
+        body_drag=1.5e-2 * np.eye(3),
+        rotors=base.rotors,
+        gravity=base.gravity,
+        name="stable",
+    )
+
+
 PRESETS: dict[str, Callable[[], Airframe]] = {
     "paper": _paper_trirotor,
     "balanced": _balanced_trirotor,
+    "stable": _stable_trirotor,
     "quadrotor": _quadrotor,
     "hexarotor": _hexarotor,
 }

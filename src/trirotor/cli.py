@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
+import time
+import tomllib
 from enum import StrEnum
+from pathlib import Path
 from typing import Annotated
 
 import numpy as np
@@ -195,3 +198,58 @@ def analyze(
     for p in report.paper_comparison or []:
         table.add_row(p.equation, ("agrees" if p.agrees else f"differs: derived/paper = {p.ratio}"))
     console.print(table)
+
+
+def _parse_override(text: str) -> tuple[str, object]:
+    key, sep, raw = text.partition("=")
+    if not sep or not key:
+        raise typer.BadParameter(
+            f"--set {text!r}: expected key=value, e.g. reference.frequency=0.5"
+        )
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw  # a bare word: a string
+    return key.strip(), value
+
+
+@app.command()
+def simulate(
+    scenario: Annotated[str, typer.Argument(help="shipped scenario name or scenario TOML file")],
+    out: Annotated[Path, typer.Option(help="folder for the NetCDF result")] = Path("."),
+    overrides: Annotated[
+        list[str] | None, typer.Option("--set", help="override a key, e.g. --set duration=10")
+    ] = None,
+) -> None:
+    """Run a scenario with a progress bar, print a summary and write SCENARIO.nc."""
+    from trirotor.scenarios import ScenarioError, list_scenarios, load_scenario
+
+    try:
+        sc = load_scenario(scenario)
+        if overrides:
+            sc = sc.with_overrides(dict(_parse_override(o) for o in overrides))
+        start = time.perf_counter()
+        traj = sc.run(progress=True)
+    except (ScenarioError, AirframeError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        typer.echo(f"shipped scenarios: {', '.join(list_scenarios())}", err=True)
+        raise typer.Exit(code=2) from None
+    wall = time.perf_counter() - start
+    path = traj.save(out / f"{sc.name}.nc")
+    table = Table(title=f"scenario {sc.name!r}")
+    table.add_column("quantity")
+    table.add_column("value")
+    table.add_row("status", traj.status)
+    table.add_row("event", traj.message)
+    if traj.output.shape[1]:
+        table.add_row("final output error |h| (m)", f"{np.linalg.norm(traj.output[-1]):.3e}")
+    if traj.reference.shape[1]:
+        table.add_row("final position (m)", np.array2string(traj.position[-1], precision=4))
+        table.add_row("final target (m)", np.array2string(traj.reference[-1], precision=4))
+    phi, theta, _ = np.degrees(traj.euler[-1])
+    table.add_row("final attitude phi, theta (deg)", f"{phi:.3f}, {theta:.3f}")
+    speeds = np.abs(traj.rotor_speeds)
+    table.add_row("rotor speed range (rad/s)", f"{speeds.min():.1f} .. {speeds.max():.1f}")
+    table.add_row("wall time (s)", f"{wall:.2f}")
+    table.add_row("written", str(path))
+    Console().print(table)

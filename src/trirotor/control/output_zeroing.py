@@ -1,0 +1,149 @@
+"""MIMO output zeroing (input-output linearization) for any output h(t, x) (paper Sec. 4.1).
+
+With vector relative degree r, y_i^(r_i) = beta_i + sum_j alpha_ij u_j (alpha = L_g L_f^(r-1) h,
+beta = L_f^r h, all by autodiff with the output's explicit time dependence, so a moving target's
+derivatives up to order r enter exactly). The feedback
+
+    u = alpha(t, x)^-1 (v - beta(t, x)),    v = -K sigma,
+
+makes the chains sigma = [h_i, L_f h_i, ..., L_f^(r_i-1) h_i] (paper Eq. 31-32) obey the linear
+system sigma_dot = (A - B K) sigma of Eq. 37-41. This is the paper's Eq. 34 with the standard sign
+(the paper writes u = alpha^-1 (beta - v) and indexes alpha transposed, Eq. 36). K comes from an
+LQ design on the chains (python-control) or from pole placement. The law is only defined where
+alpha is regular: :meth:`OutputZeroing.alpha_rcond` measures it, and the simulator stops a run
+(event ``alpha_singular``) before alpha is ever inverted near singularity.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import control
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from trirotor.control.references import Reference
+from trirotor.dynamics import RotorcraftModel
+from trirotor.lie import lie_derivatives, relative_degree
+
+__all__ = ["OutputZeroing", "PositionOutput", "chain_matrices", "output_zeroing"]
+
+
+class PositionOutput(eqx.Module):
+    """h(t, x) = xi - r(t): position error to a reference (paper Eq. 43-44)."""
+
+    reference: Reference
+
+    def __call__(self, t: Array, x: Array) -> Float[Array, 3]:
+        return x[0:3] - self.reference(t)
+
+
+def chain_matrices(degrees: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Block-diagonal integrator chains (A, B) of paper Eq. 38-41."""
+    r = sum(degrees)
+    A, B = np.zeros((r, r)), np.zeros((r, len(degrees)))
+    start = 0
+    for i, ri in enumerate(degrees):
+        A[start : start + ri - 1, start + 1 : start + ri] = np.eye(ri - 1)
+        B[start + ri - 1, i] = 1.0
+        start += ri
+    return A, B
+
+
+class OutputZeroing(eqx.Module):
+    """u(t, x) = alpha^-1 (-K sigma - beta) for the output ``output`` of ``model``."""
+
+    model: RotorcraftModel
+    output: eqx.Module
+    K: Float[Array, "m r"]
+    degrees: tuple[int, ...] = eqx.field(static=True)
+
+    def _lie(self) -> list:
+        return lie_derivatives(self.output, self.model.f, max(self.degrees))
+
+    def sigma(self, t: Array, x: Array) -> Array:
+        """The chain states sigma(t, x) (Eq. 32)."""
+        hs = self._lie()
+        values = [hs[k](t, x) for k in range(max(self.degrees))]
+        return jnp.concatenate(
+            [jnp.stack([values[k][i] for k in range(r)]) for i, r in enumerate(self.degrees)]
+        )
+
+    def alpha_beta(self, t: Array, x: Array) -> tuple[Array, Array]:
+        """alpha (p x m) and beta (p,) of y^(r) = beta + alpha u (Eq. 35-36)."""
+        hs = self._lie()
+        f, g = self.model.affine(x)
+        t = jnp.asarray(t, dtype=float)
+        alphas, betas = {}, {}
+        for r in set(self.degrees):
+            L = hs[r - 1]
+            betas[r] = jax.jvp(L, (t, x), (jnp.ones_like(t), f))[1]
+            alphas[r] = jax.vmap(lambda v, L=L: jax.jvp(lambda z: L(t, z), (x,), (v,))[1])(g.T).T
+        alpha = jnp.stack([alphas[r][i] for i, r in enumerate(self.degrees)])
+        beta = jnp.stack([betas[r][i] for i, r in enumerate(self.degrees)])
+        return alpha, beta
+
+    def alpha_rcond(self, t: Array, x: Array) -> Array:
+        """sigma_min(alpha) / sigma_max(alpha): 0 where the law is undefined."""
+        s = jnp.linalg.svd(self.alpha_beta(t, x)[0], compute_uv=False)
+        return s[-1] / s[0]
+
+    def __call__(self, t: Array, x: Array) -> Array:
+        alpha, beta = self.alpha_beta(t, x)
+        v = -self.K @ self.sigma(t, x)
+        return jnp.linalg.solve(alpha, v - beta)
+
+    @property
+    def closed_loop_matrix(self) -> np.ndarray:
+        """A - B K of the chains: sigma(t) = expm((A - B K) t) sigma(0) while alpha is regular."""
+        A, B = chain_matrices(self.degrees)
+        return A - B @ np.asarray(self.K)
+
+
+def output_zeroing(
+    model: RotorcraftModel,
+    output: eqx.Module,
+    x0: Array,
+    *,
+    t0: float = 0.0,
+    weights: Sequence[float] | None = None,
+    input_weight: float = 1.0,
+    poles: Sequence[float] | None = None,
+) -> OutputZeroing:
+    """Design the output-zeroing controller; the relative degree is taken at (t0, x0).
+
+    Args:
+        weights: LQ state weights per chain level, e.g. (q_h, q_h', q_h'') for r = 3; the same
+            for every output. Default all ones.
+        input_weight: LQ weight on v.
+        poles: instead of LQ, the real poles of every chain (one per level, all negative).
+    """
+    degrees = relative_degree(output, model.f, model.g, t0, jnp.asarray(x0))
+    if len(degrees) != model.n_inputs:
+        raise ValueError(
+            f"output: {len(degrees)} outputs for {model.n_inputs} inputs; output zeroing needs "
+            "as many outputs as inputs"
+        )
+    A, B = chain_matrices(degrees)
+    if poles is not None:
+        poles = np.asarray(poles, dtype=float)
+        if np.any(poles >= 0):
+            raise ValueError(f"poles: must all be negative, got {poles.tolist()}")
+        K = np.zeros((len(degrees), sum(degrees)))
+        start = 0
+        for i, r in enumerate(degrees):
+            if len(poles) != r:
+                raise ValueError(f"poles: need {r} poles per chain, got {len(poles)}")
+            K[i, start : start + r] = np.poly(poles)[1:][::-1]
+            start += r
+    else:
+        top = max(degrees)
+        w = np.ones(top) if weights is None else np.asarray(weights, dtype=float)
+        if w.shape != (top,) or np.any(w < 0):
+            raise ValueError(f"weights: need {top} non-negative weights, got {w.tolist()}")
+        Q = np.diag(np.concatenate([w[:r] for r in degrees]))
+        K, _, _ = control.lqr(A, B, Q, input_weight * np.eye(len(degrees)))
+    return OutputZeroing(model=model, output=output, K=jnp.asarray(K), degrees=degrees)

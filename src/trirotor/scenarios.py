@@ -1,0 +1,220 @@
+"""The paper's experiments as data: scenario TOML files, loaded, overridden, built and run.
+
+A scenario names the airframe and conventions, the reference (set-point h1, spiral h2, circle h3,
+optionally switched), the controller weights, the initial state (the airframe's spinning hover,
+moved and tilted), the duration and the solver. The shipped ones live in ``trirotor/scenarios/``
+(``list_scenarios()``); any file with the same keys works.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+
+from trirotor.airframe import resolve_airframe
+from trirotor.analysis.equilibria import find_relative_equilibrium
+from trirotor.control.output_zeroing import OutputZeroing, PositionOutput, output_zeroing
+from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
+from trirotor.dynamics import QuaternionModel
+from trirotor.rotation import quaternion_from_euler
+from trirotor.simulate import simulate
+from trirotor.trajectory import Trajectory
+
+__all__ = ["Scenario", "ScenarioError", "list_scenarios", "load_scenario"]
+
+
+class ScenarioError(ValueError):
+    """A scenario file or override is invalid; the message names the key."""
+
+
+_SCHEMA: dict[str, Any] = {
+    "name": str, "description": str, "airframe": str, "reaction": str, "rotor_drag": str,
+    "duration": float, "saveat": int,
+    "reference": {
+        "kind": str, "center": list, "radius": float, "frequency": float, "rho": float,
+        "delta": float,
+        "switch": {"time": float, "center": list, "shaping": str, "duration": float},
+    },
+    "controller": {"weights": list, "poles": list, "input_weight": float},
+    "initial": {"position": list, "velocity": list, "tilt_deg": list},
+    "solver": {"solver": str, "rtol": float, "atol": float, "dt": float, "max_steps": int},
+}  # fmt: skip
+_REQUIRED = ("name", "airframe", "duration", "reference")
+
+
+def _check(data: dict[str, Any], schema: dict[str, Any], where: str) -> None:
+    for key, value in data.items():
+        path = f"{where}{key}"
+        if key not in schema:
+            raise ScenarioError(f"{path}: unknown key; valid keys here are {sorted(schema)}")
+        kind = schema[key]
+        if isinstance(kind, dict):
+            if not isinstance(value, dict):
+                raise ScenarioError(f"{path}: expected a table")
+            _check(value, kind, path + ".")
+        elif kind is float and isinstance(value, int) and not isinstance(value, bool):
+            continue
+        elif not isinstance(value, kind) or isinstance(value, bool):
+            raise ScenarioError(f"{path}: expected {kind.__name__}, got {value!r}")
+
+
+def _vector(value: Any, key: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{key}: expected 3 finite numbers, got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario; :meth:`run` simulates it."""
+
+    data: dict[str, Any]
+    source: str
+
+    @property
+    def name(self) -> str:
+        return self.data["name"]
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
+        """A copy with dotted keys set, e.g. ``{"reference.frequency": 0.5}``."""
+        data = copy.deepcopy(self.data)
+        for dotted, value in overrides.items():
+            *parents, leaf = dotted.split(".")
+            node = data
+            for p in parents:
+                node = node.setdefault(p, {})
+                if not isinstance(node, dict):
+                    raise ScenarioError(f"{dotted}: {p} is not a table")
+            node[leaf] = value
+        return _validated(data, f"{self.source} (with overrides)")
+
+    def reference(self) -> Reference:
+        r = self.data["reference"]
+        kind = r.get("kind", "setpoint")
+        center = _vector(r.get("center", [0.0, 0.0, 0.0]), "reference.center")
+
+        def build(c: np.ndarray) -> Reference:
+            if kind == "setpoint":
+                return SetPoint(c)
+            if kind == "spiral":
+                return Spiral(
+                    c,
+                    r.get("radius", 0.5),
+                    r.get("frequency", 0.2),
+                    r.get("rho", 0.5),
+                    r.get("delta", 10.0),
+                )
+            if kind == "circle":
+                return Circle(c, r.get("radius", 0.5), r.get("frequency", 0.2))
+            raise ScenarioError(f"reference.kind: must be setpoint, spiral or circle, got {kind!r}")
+
+        ref = build(center)
+        if "switch" in r:
+            s = r["switch"]
+            after = build(_vector(s.get("center", center), "reference.switch.center"))
+            try:
+                ref = Switched(
+                    ref,
+                    after,
+                    s.get("time", 50.0),
+                    shaping=s.get("shaping", "step"),
+                    duration=s.get("duration", 10.0),
+                )
+            except ValueError as exc:
+                raise ScenarioError(f"reference.switch.{exc}") from None
+        return ref
+
+    def build(self) -> tuple[QuaternionModel, OutputZeroing, np.ndarray]:
+        """(plant, controller, x0): x0 is the airframe's spinning hover, moved and tilted."""
+        d = self.data
+        af = resolve_airframe(d["airframe"])
+        conventions = {
+            "reaction": d.get("reaction", "physical"),
+            "rotor_drag": d.get("rotor_drag", "absolute"),
+        }
+        try:
+            model = QuaternionModel(af, **conventions)
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from None
+        hover = find_relative_equilibrium(af, **conventions)
+        if not hover.exists:
+            raise ScenarioError(f"airframe {af.name!r}: {hover.message}")
+        init = d.get("initial", {})
+        tilt = np.radians(_vector(init.get("tilt_deg", [0.0, 0.0, 0.0]), "initial.tilt_deg"))
+        eta = np.array([*hover.attitude, 0.0]) + tilt
+        x0 = np.array(hover.quaternion_state)
+        x0[0:3] = _vector(init.get("position", [0.0, 0.0, 0.0]), "initial.position")
+        x0[3:6] = _vector(init.get("velocity", [0.0, 0.0, 0.0]), "initial.velocity")
+        x0[6:10] = np.asarray(quaternion_from_euler(jnp.asarray(eta)))
+        c = d.get("controller", {})
+        controller = output_zeroing(
+            model,
+            PositionOutput(self.reference()),
+            jnp.asarray(x0),
+            weights=c.get("weights"),
+            poles=c.get("poles"),
+            input_weight=c.get("input_weight", 1.0),
+        )
+        return model, controller, x0
+
+    def run(self, *, progress: bool = False) -> Trajectory:
+        model, controller, x0 = self.build()
+        d = self.data
+        options = dict(d.get("solver", {}))
+        try:
+            return simulate(
+                model,
+                controller,
+                x0,
+                (0.0, float(d["duration"])),
+                saveat=int(d.get("saveat", 1001)),
+                progress=progress,
+                settings={"scenario": self.name, "source": self.source},
+                **options,
+            )
+        except ValueError as exc:
+            raise ScenarioError(f"solver: {exc}") from None
+
+
+def _validated(data: dict[str, Any], source: str) -> Scenario:
+    _check(data, _SCHEMA, "")
+    missing = [k for k in _REQUIRED if k not in data]
+    if missing:
+        raise ScenarioError(f"{source}: missing key(s) {missing}")
+    if not float(data["duration"]) > 0:
+        raise ScenarioError(f"duration: must be > 0 s, got {data['duration']!r}")
+    return Scenario(data=data, source=source)
+
+
+def _shipped() -> dict[str, Path]:
+    folder = resources.files("trirotor") / "scenarios"
+    return {Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")}
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    return sorted(_shipped())
+
+
+def load_scenario(spec: str | os.PathLike[str]) -> Scenario:
+    """A shipped scenario by name, or a scenario TOML file."""
+    shipped = _shipped()
+    path = shipped.get(str(spec), Path(spec))
+    if not path.exists():
+        raise ScenarioError(
+            f"scenario {str(spec)!r}: neither a shipped scenario ({sorted(shipped)}) nor a file"
+        )
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    return _validated(data, str(path))

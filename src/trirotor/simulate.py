@@ -1,0 +1,288 @@
+"""Closed-loop simulation on diffrax, single or batched over initial states (one compiled call).
+
+The plant is always integrated in quaternion form (16 states for the trirotor), so the Euler-angle
+singularity cos(theta) = 0 never stops a run; Euler angles are derived for plots. A run stops
+cleanly, and says why, when
+
+- ``alpha_singular``: a rotor speed falls below ``rotor_margin`` times the initial largest rotor
+  speed, or the controller's decoupling matrix loses rank (sigma_min / sigma_max < ``alpha_rcond``):
+  the output-zeroing law is undefined there;
+- ``non_finite``: the state is not finite;
+- ``divergence``: |xi| > ``max_position``, |omega_r| > ``max_body_rate`` or a rotor speed exceeds
+  ``max_rotor_factor`` times the initial largest one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from trirotor.control.output_zeroing import OutputZeroing
+from trirotor.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
+from trirotor.trajectory import Trajectory
+
+__all__ = ["EVENTS", "SimulationOptions", "simulate"]
+
+EVENTS = ("alpha_singular", "non_finite", "divergence")
+
+Controller = Callable[[jax.Array, jax.Array], jax.Array]
+
+_SOLVERS = {
+    "tsit5": diffrax.Tsit5,
+    "dopri5": diffrax.Dopri5,
+    "dopri8": diffrax.Dopri8,
+    "rk4": None,  # fixed step, below
+}
+
+
+class _RK4(diffrax.AbstractERK):
+    """Classic fourth-order Runge-Kutta (fixed step)."""
+
+    tableau = diffrax.ButcherTableau(
+        c=np.array([0.5, 0.5, 1.0]),
+        b_sol=np.array([1 / 6, 1 / 3, 1 / 3, 1 / 6]),
+        b_error=np.zeros(4),
+        a_lower=(np.array([0.5]), np.array([0.0, 0.5]), np.array([0.0, 0.0, 1.0])),
+    )
+    interpolation_cls = diffrax.ThirdOrderHermitePolynomialInterpolation.from_k
+
+    def order(self, terms: Any) -> int:
+        return 4
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Solver and event settings of :func:`simulate` (all keyword arguments there)."""
+
+    solver: Literal["tsit5", "dopri5", "dopri8", "rk4"] = "tsit5"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    dt: float | None = None
+    max_steps: int = 1_000_000
+    rotor_margin: float = 0.01
+    alpha_rcond: float = 1e-6
+    max_position: float = 1e4
+    max_body_rate: float = 1e3
+    max_rotor_factor: float = 20.0
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        if self.solver not in _SOLVERS:
+            raise ValueError(f"solver: must be one of {sorted(_SOLVERS)}, got {self.solver!r}")
+        if self.solver == "rk4" and self.dt is None:
+            raise ValueError("dt: the fixed-step 'rk4' solver needs a step dt > 0 (s)")
+        if self.dt is not None and not self.dt > 0:
+            raise ValueError(f"dt: must be > 0 s, got {self.dt!r}")
+        for name in ("rtol", "atol", "rotor_margin", "max_position", "max_body_rate"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
+
+
+class _Run(eqx.Module):
+    plant: QuaternionModel
+    controller: Any
+    rotor_floor: jax.Array
+    rotor_ceiling: jax.Array
+    options: SimulationOptions = eqx.field(static=True)
+
+    def torques(self, t: jax.Array, x: jax.Array) -> jax.Array:
+        if self.controller is None:
+            return jnp.zeros(self.plant.n_inputs)
+        return self.controller(t, x)
+
+    def vector_field(self, t: jax.Array, x: jax.Array, args: Any) -> jax.Array:
+        return self.plant.F(x, self.torques(t, x))
+
+    def events(self) -> dict[str, Callable]:
+        o = self.options
+
+        def alpha_singular(t, x, args, **kwargs):
+            low = jnp.min(jnp.abs(x[13:])) < self.rotor_floor
+            if isinstance(self.controller, OutputZeroing):
+                low = low | (self.controller.alpha_rcond(t, x) < o.alpha_rcond)
+            return low
+
+        def non_finite(t, x, args, **kwargs):
+            return ~jnp.all(jnp.isfinite(x))
+
+        def divergence(t, x, args, **kwargs):
+            return (
+                (jnp.linalg.norm(x[0:3]) > o.max_position)
+                | (jnp.linalg.norm(x[10:13]) > o.max_body_rate)
+                | (jnp.max(jnp.abs(x[13:])) > self.rotor_ceiling)
+            )
+
+        return {
+            "alpha_singular": alpha_singular,
+            "non_finite": non_finite,
+            "divergence": divergence,
+        }
+
+    def solve(self, x0: jax.Array, t0: float, t1: float, ts: jax.Array):
+        o = self.options
+        if o.solver == "rk4":
+            solver, controller, dt0 = _RK4(), diffrax.ConstantStepSize(), o.dt
+        else:
+            solver = _SOLVERS[o.solver]()
+            if o.dt is None:
+                controller = diffrax.PIDController(rtol=o.rtol, atol=o.atol)
+                dt0 = None
+            else:
+                controller, dt0 = diffrax.ConstantStepSize(), o.dt
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(self.vector_field),
+            solver,
+            t0=t0,
+            t1=t1,
+            dt0=dt0,
+            y0=x0,
+            saveat=diffrax.SaveAt(ts=ts, t1=True),
+            stepsize_controller=controller,
+            event=diffrax.Event(self.events()),
+            max_steps=o.max_steps,
+            throw=False,
+            progress_meter=diffrax.TqdmProgressMeter() if o.progress else diffrax.NoProgressMeter(),
+        )
+        valid = jnp.isfinite(sol.ts) & jnp.all(jnp.isfinite(sol.ys), axis=-1)
+        # Hold the last valid sample in the unused slots so nothing non-finite leaves the solve.
+        last = jnp.max(jnp.where(valid, jnp.arange(len(sol.ts)), 0))
+        ys = jnp.where(valid[:, None], sol.ys, sol.ys[last])
+        times = jnp.where(valid, sol.ts, sol.ts[last])
+        u = jax.vmap(self.torques)(times, ys)
+        mask = jnp.stack([sol.event_mask[k] for k in EVENTS])
+        max_steps = sol.result == diffrax.RESULTS.max_steps_reached
+        return times, ys, u, valid, mask, max_steps
+
+
+@eqx.filter_jit
+def _solve_one(run: _Run, x0, t0, t1, ts):
+    return run.solve(x0, t0, t1, ts)
+
+
+@eqx.filter_jit
+def _solve_batch(run: _Run, x0s, t0, t1, ts):
+    return jax.vmap(lambda x0: run.solve(x0, t0, t1, ts))(x0s)
+
+
+def _outputs(controller: Any, times: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(controller, OutputZeroing):
+        h = np.asarray(jax.vmap(controller.output)(jnp.asarray(times), jnp.asarray(ys)))
+        ref = getattr(controller.output, "reference", None)
+        r = (
+            np.asarray(jax.vmap(ref)(jnp.asarray(times)))
+            if ref is not None
+            else np.zeros((len(times), 0))
+        )
+        return h, r
+    return np.zeros((len(times), 0)), np.zeros((len(times), 0))
+
+
+def _message(status: str, t_end: float, x_end: np.ndarray, floor: float) -> str:
+    if status == "alpha_singular":
+        Omega = np.abs(x_end[13:])
+        i = int(np.argmin(Omega))
+        if Omega[i] < floor:
+            return (
+                f"rotor {i + 1} speed fell to {Omega[i]:.3g} rad/s at t = {t_end:.4f} s: "
+                "the decoupling matrix alpha is singular there"
+            )
+        return f"the decoupling matrix alpha lost rank at t = {t_end:.4f} s"
+    if status == "non_finite":
+        return f"the state became non-finite after t = {t_end:.4f} s"
+    if status == "divergence":
+        return f"the state diverged (position, body rate or rotor speed limit) at t = {t_end:.4f} s"
+    if status == "max_steps":
+        return f"the solver reached its step limit at t = {t_end:.4f} s"
+    return f"completed at t = {t_end:.4f} s"
+
+
+def simulate(
+    model: QuaternionModel | EulerModel,
+    controller: Controller | None,
+    x0: Sequence[float] | np.ndarray,
+    t_span: tuple[float, float],
+    *,
+    saveat: int | Sequence[float] = 201,
+    settings: dict[str, Any] | None = None,
+    **options: Any,
+) -> Trajectory | list[Trajectory]:
+    """Simulate ``model`` under ``controller(t, x) -> u`` from ``x0`` over ``t_span``.
+
+    Args:
+        model: the plant; an :class:`EulerModel` is integrated in its quaternion form.
+        controller: e.g. an :class:`~trirotor.control.OutputZeroing`; None applies zero torque.
+        x0: a state of ``model``, or an array of them (N, n): a batch, solved by one
+            ``jax.vmap``-ed compiled call.
+        t_span: (t0, t1) in s.
+        saveat: number of equally spaced save times, or the times themselves.
+        settings: extra entries recorded on the Trajectory (e.g. the scenario).
+        **options: :class:`SimulationOptions` fields (solver, rtol, atol, dt, event limits,
+            progress: a progress bar for single runs).
+
+    Returns:
+        A :class:`Trajectory`, or a list of them for a batch. A run stopped by an event ends at
+        the event time, with ``status`` and ``message`` saying why.
+    """
+    opts = SimulationOptions(**options)
+    x0 = np.asarray(x0, dtype=float)
+    if isinstance(model, EulerModel):
+        plant = QuaternionModel(
+            model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag
+        )
+        x0 = np.asarray(jax.vmap(quaternion_state_from_euler_state)(jnp.atleast_2d(x0))).reshape(
+            (*x0.shape[:-1], x0.shape[-1] + 1)
+        )
+    else:
+        plant = model
+    if x0.shape[-1] != plant.n_states or x0.ndim not in (1, 2):
+        raise ValueError(
+            f"x0: expected shape ({plant.n_states},) or (N, {plant.n_states}), got {x0.shape}"
+        )
+    if not np.all(np.isfinite(x0)):
+        raise ValueError("x0: must be finite")
+    t0, t1 = (float(t) for t in t_span)
+    if not t1 > t0:
+        raise ValueError(f"t_span: need t1 > t0, got {t_span}")
+    ts = np.linspace(t0, t1, saveat) if np.isscalar(saveat) else np.asarray(saveat, dtype=float)
+    if ts.ndim != 1 or ts[0] < t0 or ts[-1] > t1 or np.any(np.diff(ts) <= 0):
+        raise ValueError("saveat: times must be increasing and inside t_span")
+    speeds = np.abs(np.atleast_2d(x0)[:, 13:]).max()
+    floor, ceiling = opts.rotor_margin * speeds, opts.max_rotor_factor * max(speeds, 1.0)
+    run = _Run(plant, controller, jnp.asarray(floor), jnp.asarray(ceiling), opts)
+    record = {
+        "solver": opts.solver, "rtol": opts.rtol, "atol": opts.atol, "dt": opts.dt,
+        "t_span": [t0, t1], "reaction": plant.reaction, "rotor_drag": plant.rotor_drag,
+        "airframe": plant.airframe.name, **(settings or {}),
+    }  # fmt: skip
+    solve = _solve_batch if x0.ndim == 2 else _solve_one
+    results = solve(run, jnp.asarray(x0), t0, t1, jnp.asarray(ts))
+    results = [np.asarray(r) for r in results]
+    if x0.ndim == 1:
+        results = [r[None] for r in results]
+    out = []
+    for times, ys, u, valid, mask, max_steps in zip(*results, strict=True):
+        n = int(valid.sum())
+        times, ys, u = times[:n], ys[:n], u[:n]
+        fired = [name for name, m in zip(EVENTS, mask, strict=True) if m]
+        status = fired[0] if fired else ("max_steps" if max_steps else "completed")
+        h, r = _outputs(controller, times, ys)
+        out.append(
+            Trajectory(
+                t=times,
+                x=ys,
+                u=u,
+                output=h,
+                reference=r,
+                status=status,
+                message=_message(status, float(times[-1]), ys[-1], floor),
+                settings=record,
+            )
+        )
+    return out if x0.ndim == 2 else out[0]

@@ -1,0 +1,164 @@
+"""Simulation results: the Trajectory object, its xarray form and NetCDF files."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+
+from trirotor.rotation import euler_from_quaternion
+
+__all__ = ["Trajectory", "state_names"]
+
+STATE_UNITS = {
+    "x": "m", "y": "m", "z": "m", "x_dot": "m/s", "y_dot": "m/s", "z_dot": "m/s",
+    "e0": "1", "e1": "1", "e2": "1", "e3": "1",
+    "omega_x": "rad/s", "omega_y": "rad/s", "omega_z": "rad/s",
+}  # fmt: skip
+
+
+def state_names(n_rotors: int) -> tuple[str, ...]:
+    """Names of the quaternion state with n rotors (as :class:`trirotor.QuaternionModel`)."""
+    return (*STATE_UNITS, *(f"Omega_{i + 1}" for i in range(n_rotors)))
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One simulated run (quaternion state; Euler angles derived for plots).
+
+    Attributes:
+        t: saved times (s), shape (T,); a run stopped by an event ends at the event time.
+        x: states (T, 13 + n): [xi, xi_dot, e, omega_r, Omega].
+        u: motor torques (T, n) (N m), the control law evaluated at the saved states.
+        output: the controller's output h(t, x) (T, p), or shape (T, 0) without one.
+        reference: the target position r(t) (T, 3) (m), or shape (T, 0).
+        status: ``"completed"`` or the event that stopped the run (``"alpha_singular"``,
+            ``"non_finite"``, ``"divergence"``, ``"max_steps"``).
+        message: one line for people, e.g. which rotor speed reached zero and when.
+        settings: the run's settings (solver, tolerances, scenario, ...), JSON-serialisable.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    output: np.ndarray
+    reference: np.ndarray
+    status: str
+    message: str
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("t", "x", "u", "output", "reference"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ValueError(f"Trajectory.{name}: contains non-finite values")
+
+    @property
+    def n_rotors(self) -> int:
+        return self.x.shape[1] - 13
+
+    @property
+    def t_end(self) -> float:
+        return float(self.t[-1])
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.x[:, 0:3]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.x[:, 3:6]
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        return self.x[:, 6:10]
+
+    @property
+    def body_rates(self) -> np.ndarray:
+        return self.x[:, 10:13]
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:
+        return self.x[:, 13:]
+
+    @property
+    def euler(self) -> np.ndarray:
+        """ZYX Euler angles (phi, theta, psi) (rad), psi unwrapped."""
+        eta = np.array(jax.vmap(euler_from_quaternion)(jnp.asarray(self.quaternion)))
+        eta[:, 2] = np.unwrap(eta[:, 2])
+        return eta
+
+    # ------------------------------------------------------------------ xarray / NetCDF
+    def to_xarray(self) -> xr.Dataset:
+        """Dataset with dimensions time, state, rotor, output, axis and units in attributes."""
+        names = state_names(self.n_rotors)
+        units = [STATE_UNITS.get(n, "rad/s") for n in names]
+        ds = xr.Dataset(
+            {
+                "x": (("time", "state"), self.x, {"long_name": "state"}),
+                "u": (("time", "rotor"), self.u, {"long_name": "motor torque", "units": "N m"}),
+                "output": (("time", "output"), self.output, {"long_name": "output h(t, x)"}),
+                "reference": (
+                    ("time", "reference_axis"),
+                    self.reference,
+                    {"long_name": "target position", "units": "m"},
+                ),
+                "euler": (
+                    ("time", "angle"),
+                    self.euler,
+                    {"long_name": "ZYX Euler angles", "units": "rad"},
+                ),
+            },
+            coords={
+                "time": ("time", self.t, {"units": "s"}),
+                "state": ("state", list(names)),
+                "state_units": ("state", units),
+                "rotor": ("rotor", np.arange(1, self.n_rotors + 1)),
+                "angle": ("angle", ["phi", "theta", "psi"]),
+            },
+            attrs={
+                "status": self.status,
+                "message": self.message,
+                "settings": json.dumps(self.settings, sort_keys=True),
+            },
+        )
+        return ds
+
+    @classmethod
+    def from_xarray(cls, ds: xr.Dataset) -> Trajectory:
+        return cls(
+            t=np.asarray(ds["time"].values, dtype=float),
+            x=np.asarray(ds["x"].values, dtype=float),
+            u=np.asarray(ds["u"].values, dtype=float),
+            output=np.asarray(ds["output"].values, dtype=float),
+            reference=np.asarray(ds["reference"].values, dtype=float),
+            status=str(ds.attrs["status"]),
+            message=str(ds.attrs["message"]),
+            settings=json.loads(ds.attrs["settings"]),
+        )
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write NetCDF (h5netcdf) to a temporary file beside ``path``, then rename it."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        os.close(fd)
+        try:
+            self.to_xarray().to_netcdf(tmp, engine="h5netcdf")
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Trajectory:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            return cls.from_xarray(ds.load())
