@@ -28,7 +28,7 @@ from trirotor.control.output_zeroing import OutputZeroing
 from trirotor.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
 from trirotor.trajectory import Trajectory
 
-__all__ = ["EVENTS", "SimulationOptions", "simulate"]
+__all__ = ["EVENTS", "SimulationOptions", "simulate", "simulate_ensemble"]
 
 EVENTS = ("alpha_singular", "non_finite", "divergence")
 
@@ -171,6 +171,14 @@ def _solve_batch(run: _Run, x0s, t0, t1, ts):
     return jax.vmap(lambda x0: run.solve(x0, t0, t1, ts))(x0s)
 
 
+@eqx.filter_jit
+def _solve_ensemble(dynamic: _Run, static: _Run, x0s, t0, t1, ts):
+    def one(d, x0):
+        return eqx.combine(d, static).solve(x0, t0, t1, ts)
+
+    return jax.vmap(one)(dynamic, x0s)
+
+
 def _outputs(controller: Any, times: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(controller, OutputZeroing):
         h = np.asarray(jax.vmap(controller.output)(jnp.asarray(times), jnp.asarray(ys)))
@@ -203,6 +211,76 @@ def _message(status: str, t_end: float, x_end: np.ndarray, floor: float) -> str:
     return f"completed at t = {t_end:.4f} s"
 
 
+def _trajectories(results, controllers, floors, record) -> list[Trajectory]:
+    out = []
+    results = [np.asarray(r) for r in results]
+    for (times, ys, u, valid, mask, max_steps), controller, floor in zip(
+        zip(*results, strict=True), controllers, floors, strict=True
+    ):
+        n = int(valid.sum())
+        times, ys, u = times[:n], ys[:n], u[:n]
+        fired = [name for name, m in zip(EVENTS, mask, strict=True) if m]
+        status = fired[0] if fired else ("max_steps" if max_steps else "completed")
+        h, r = _outputs(controller, times, ys)
+        out.append(
+            Trajectory(
+                t=times,
+                x=ys,
+                u=u,
+                output=h,
+                reference=r,
+                status=status,
+                message=_message(status, float(times[-1]), ys[-1], floor),
+                settings=record,
+            )
+        )
+    return out
+
+
+def _prepare(model, x0, t_span, saveat, options):
+    """Validated (options, plant, x0 in quaternion form, t0, t1, ts)."""
+    opts = SimulationOptions(**options)
+    x0 = np.asarray(x0, dtype=float)
+    if isinstance(model, EulerModel):
+        plant = QuaternionModel(
+            model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag
+        )
+        x0 = np.asarray(jax.vmap(quaternion_state_from_euler_state)(jnp.atleast_2d(x0))).reshape(
+            (*x0.shape[:-1], x0.shape[-1] + 1)
+        )
+    else:
+        plant = model
+    if x0.shape[-1] != plant.n_states or x0.ndim not in (1, 2):
+        raise ValueError(
+            f"x0: expected shape ({plant.n_states},) or (N, {plant.n_states}), got {x0.shape}"
+        )
+    if not np.all(np.isfinite(x0)):
+        raise ValueError("x0: must be finite")
+    t0, t1 = (float(t) for t in t_span)
+    if not t1 > t0:
+        raise ValueError(f"t_span: need t1 > t0, got {t_span}")
+    ts = np.linspace(t0, t1, saveat) if np.isscalar(saveat) else np.asarray(saveat, dtype=float)
+    if ts.ndim != 1 or ts[0] < t0 or ts[-1] > t1 or np.any(np.diff(ts) <= 0):
+        raise ValueError("saveat: times must be increasing and inside t_span")
+    return opts, plant, x0, t0, t1, ts
+
+
+def _run(plant, controller, x0: np.ndarray, opts: SimulationOptions) -> tuple[_Run, float]:
+    """The solve's pytree; events are relative to the largest initial rotor speed."""
+    speeds = float(np.abs(np.atleast_2d(x0)[:, 13:]).max())
+    floor = opts.rotor_margin * speeds
+    ceiling = opts.max_rotor_factor * max(speeds, 1.0)
+    return _Run(plant, controller, jnp.asarray(floor), jnp.asarray(ceiling), opts), floor
+
+
+def _record(opts, plant, t0, t1, settings):
+    return {
+        "solver": opts.solver, "rtol": opts.rtol, "atol": opts.atol, "dt": opts.dt,
+        "t_span": [t0, t1], "reaction": plant.reaction, "rotor_drag": plant.rotor_drag,
+        "airframe": plant.airframe.name, **(settings or {}),
+    }  # fmt: skip
+
+
 def simulate(
     model: QuaternionModel | EulerModel,
     controller: Controller | None,
@@ -230,59 +308,60 @@ def simulate(
         A :class:`Trajectory`, or a list of them for a batch. A run stopped by an event ends at
         the event time, with ``status`` and ``message`` saying why.
     """
-    opts = SimulationOptions(**options)
-    x0 = np.asarray(x0, dtype=float)
-    if isinstance(model, EulerModel):
-        plant = QuaternionModel(
-            model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag
-        )
-        x0 = np.asarray(jax.vmap(quaternion_state_from_euler_state)(jnp.atleast_2d(x0))).reshape(
-            (*x0.shape[:-1], x0.shape[-1] + 1)
-        )
-    else:
-        plant = model
-    if x0.shape[-1] != plant.n_states or x0.ndim not in (1, 2):
+    opts, plant, x0, t0, t1, ts = _prepare(model, x0, t_span, saveat, options)
+    run, floor = _run(plant, controller, x0, opts)
+    record = _record(opts, plant, t0, t1, settings)
+    if x0.ndim == 2:
+        results = _solve_batch(run, jnp.asarray(x0), t0, t1, jnp.asarray(ts))
+        return _trajectories(results, [controller] * len(x0), [floor] * len(x0), record)
+    results = [
+        np.asarray(r)[None] for r in _solve_one(run, jnp.asarray(x0), t0, t1, jnp.asarray(ts))
+    ]
+    return _trajectories(results, [controller], [floor], record)[0]
+
+
+def simulate_ensemble(
+    models: Sequence[QuaternionModel],
+    controllers: Sequence[Controller | None],
+    x0s: Sequence[Sequence[float]] | np.ndarray,
+    t_span: tuple[float, float],
+    *,
+    saveat: int | Sequence[float] = 201,
+    settings: dict[str, Any] | None = None,
+    **options: Any,
+) -> list[Trajectory]:
+    """Batch over parameters: run i simulates ``models[i]`` under ``controllers[i]`` from
+    ``x0s[i]``, all in one ``jax.vmap``-ed compiled call. Models and controllers must share their
+    structure (same rotor count, conventions and controller kind) and differ only in numbers, e.g.
+    airframes made with ``eqx.tree_at`` and controllers designed on each."""
+    if not len(models) == len(controllers) == len(x0s):
         raise ValueError(
-            f"x0: expected shape ({plant.n_states},) or (N, {plant.n_states}), got {x0.shape}"
+            f"models, controllers, x0s: need equal lengths, got {len(models)}, "
+            f"{len(controllers)}, {len(x0s)}"
         )
-    if not np.all(np.isfinite(x0)):
-        raise ValueError("x0: must be finite")
-    t0, t1 = (float(t) for t in t_span)
-    if not t1 > t0:
-        raise ValueError(f"t_span: need t1 > t0, got {t_span}")
-    ts = np.linspace(t0, t1, saveat) if np.isscalar(saveat) else np.asarray(saveat, dtype=float)
-    if ts.ndim != 1 or ts[0] < t0 or ts[-1] > t1 or np.any(np.diff(ts) <= 0):
-        raise ValueError("saveat: times must be increasing and inside t_span")
-    speeds = np.abs(np.atleast_2d(x0)[:, 13:]).max()
-    floor, ceiling = opts.rotor_margin * speeds, opts.max_rotor_factor * max(speeds, 1.0)
-    run = _Run(plant, controller, jnp.asarray(floor), jnp.asarray(ceiling), opts)
-    record = {
-        "solver": opts.solver, "rtol": opts.rtol, "atol": opts.atol, "dt": opts.dt,
-        "t_span": [t0, t1], "reaction": plant.reaction, "rotor_drag": plant.rotor_drag,
-        "airframe": plant.airframe.name, **(settings or {}),
-    }  # fmt: skip
-    solve = _solve_batch if x0.ndim == 2 else _solve_one
-    results = solve(run, jnp.asarray(x0), t0, t1, jnp.asarray(ts))
-    results = [np.asarray(r) for r in results]
-    if x0.ndim == 1:
-        results = [r[None] for r in results]
-    out = []
-    for times, ys, u, valid, mask, max_steps in zip(*results, strict=True):
-        n = int(valid.sum())
-        times, ys, u = times[:n], ys[:n], u[:n]
-        fired = [name for name, m in zip(EVENTS, mask, strict=True) if m]
-        status = fired[0] if fired else ("max_steps" if max_steps else "completed")
-        h, r = _outputs(controller, times, ys)
-        out.append(
-            Trajectory(
-                t=times,
-                x=ys,
-                u=u,
-                output=h,
-                reference=r,
-                status=status,
-                message=_message(status, float(times[-1]), ys[-1], floor),
-                settings=record,
+    prepared = [_prepare(m, x, t_span, saveat, options) for m, x in zip(models, x0s, strict=True)]
+    opts, _, _, t0, t1, ts = prepared[0]
+    runs, floors = [], []
+    for (_, plant, x0, *_), controller in zip(prepared, controllers, strict=True):
+        speeds = np.abs(x0[13:]).max()
+        floors.append(opts.rotor_margin * speeds)
+        runs.append(
+            _Run(
+                plant,
+                controller,
+                jnp.asarray(floors[-1]),
+                jnp.asarray(opts.max_rotor_factor * max(speeds, 1.0)),
+                opts,
             )
         )
-    return out if x0.ndim == 2 else out[0]
+    parts = [eqx.partition(r, eqx.is_array) for r in runs]
+    static = parts[0][1]
+    if any(
+        jax.tree.structure(p[0]) != jax.tree.structure(parts[0][0]) or p[1] != static for p in parts
+    ):
+        raise ValueError("models, controllers: every run must have the same structure")
+    dynamic = jax.tree.map(lambda *leaves: jnp.stack(leaves), *[p[0] for p in parts])
+    x0 = jnp.stack([jnp.asarray(p[2]) for p in prepared])
+    results = _solve_ensemble(dynamic, static, x0, t0, t1, jnp.asarray(ts))
+    record = _record(opts, prepared[0][1], t0, t1, settings)
+    return _trajectories(results, list(controllers), floors, record)

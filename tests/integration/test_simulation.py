@@ -212,3 +212,28 @@ def test_every_shipped_scenario_runs(tmp_path):
     assert bad.exit_code == 2 and "reference.kind" in bad.stderr
     with pytest.raises(ScenarioError, match=r"initial\.colour: unknown key"):
         load_scenario("h1-setpoint").with_overrides({"initial.colour": 1})
+
+
+def test_parameter_ensemble_equals_single_runs(stable):
+    """Batched over parameters (body drag) in one compiled call."""
+    import equinox as eqx
+
+    from trirotor.simulate import simulate_ensemble
+
+    af, _, _ = stable
+    models, controllers, starts = [], [], []
+    for d_r in (1.2e-2, 1.5e-2, 2.0e-2):
+        variant = eqx.tree_at(lambda a: a.body_drag, af, d_r * jnp.eye(3))
+        model = QuaternionModel(variant)
+        x0 = np.asarray(find_relative_equilibrium(variant).quaternion_state).copy()
+        x0[0] = 0.3
+        models.append(model)
+        controllers.append(
+            output_zeroing(model, PositionOutput(SetPoint([0.0, 0.0, 0.0])), jnp.asarray(x0))
+        )
+        starts.append(x0)
+    runs = simulate_ensemble(models, controllers, np.stack(starts), (0.0, 3.0), saveat=31)
+    for model, ctrl, x0, run in zip(models, controllers, starts, runs, strict=True):
+        single = simulate(model, ctrl, x0, (0.0, 3.0), saveat=31)
+        np.testing.assert_allclose(run.x, single.x, rtol=1e-10, atol=1e-10)
+    assert not np.allclose(runs[0].x, runs[2].x)  # the parameters really differed
