@@ -28,4 +28,5 @@ def test_readme_quickstart_runs(tmp_path, monkeypatch):
     namespace: dict = {}
     exec(compile(block.group(1), "README quickstart", "exec"), namespace)
     assert namespace["x_dot"].shape == (16,)
-    assert (tmp_path / "paper.toml").exists()
+    assert (tmp_path / "paper.toml").exists() and (tmp_path / "h1.nc").exists()
+    assert namespace["run"].status == "completed"
