@@ -21,8 +21,9 @@ import numpy as np
 
 from trirotor.airframe import resolve_airframe
 from trirotor.analysis.equilibria import find_relative_equilibrium
-from trirotor.control.output_zeroing import OutputZeroing, PositionOutput, output_zeroing
+from trirotor.control.output_zeroing import PositionOutput, output_zeroing
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
+from trirotor.control.relaxed_hover import BrysonLimits, relaxed_hover, stabilized_output_zeroing
 from trirotor.dynamics import QuaternionModel
 from trirotor.rotation import quaternion_from_euler
 from trirotor.simulate import simulate
@@ -43,8 +44,15 @@ _SCHEMA: dict[str, Any] = {
         "delta": float,
         "switch": {"time": float, "center": list, "shaping": str, "duration": float},
     },
-    "controller": {"weights": list, "poles": list, "input_weight": float},
-    "initial": {"position": list, "velocity": list, "tilt_deg": list},
+    "controller": {
+        "kind": str, "weights": list, "poles": list, "input_weight": float, "max_error": float,
+        "limits": {
+            "position": float, "velocity": float, "tilt": float, "tilt_rate": float,
+            "yaw_rate": float, "rotor_speed_fraction": float, "torque_fraction": float,
+            "jerk": float,
+        },
+    },
+    "initial": {"position": list, "velocity": list, "tilt_deg": list, "spinning": bool},
     "solver": {"solver": str, "rtol": float, "atol": float, "dt": float, "max_steps": int},
 }  # fmt: skip
 _REQUIRED = ("name", "airframe", "duration", "reference")
@@ -62,6 +70,9 @@ def _check(data: dict[str, Any], schema: dict[str, Any], where: str) -> None:
             _check(value, kind, path + ".")
         elif kind is float and isinstance(value, int) and not isinstance(value, bool):
             continue
+        elif kind is bool:
+            if not isinstance(value, bool):
+                raise ScenarioError(f"{path}: expected true or false, got {value!r}")
         elif not isinstance(value, kind) or isinstance(value, bool):
             raise ScenarioError(f"{path}: expected {kind.__name__}, got {value!r}")
 
@@ -133,7 +144,7 @@ class Scenario:
                 raise ScenarioError(f"reference.switch.{exc}") from None
         return ref
 
-    def build(self) -> tuple[QuaternionModel, OutputZeroing, np.ndarray]:
+    def build(self) -> tuple[QuaternionModel, Any, np.ndarray]:
         """(plant, controller, x0): x0 is the airframe's spinning hover, moved and tilted."""
         d = self.data
         af = resolve_airframe(d["airframe"])
@@ -155,15 +166,34 @@ class Scenario:
         x0[0:3] = _vector(init.get("position", [0.0, 0.0, 0.0]), "initial.position")
         x0[3:6] = _vector(init.get("velocity", [0.0, 0.0, 0.0]), "initial.velocity")
         x0[6:10] = np.asarray(quaternion_from_euler(jnp.asarray(eta)))
+        if not init.get("spinning", True):
+            x0[10:13] = 0.0  # start without the hover's spin
         c = d.get("controller", {})
-        controller = output_zeroing(
-            model,
-            PositionOutput(self.reference()),
-            jnp.asarray(x0),
-            weights=c.get("weights"),
-            poles=c.get("poles"),
-            input_weight=c.get("input_weight", 1.0),
-        )
+        kind = c.get("kind", "output_zeroing")
+        reference = self.reference()
+        if kind == "output_zeroing":
+            controller = output_zeroing(
+                model,
+                PositionOutput(reference),
+                jnp.asarray(x0),
+                weights=c.get("weights"),
+                poles=c.get("poles"),
+                input_weight=c.get("input_weight", 1.0),
+            )
+        elif kind in ("relaxed_hover", "stabilized_output_zeroing"):
+            design = relaxed_hover if kind == "relaxed_hover" else stabilized_output_zeroing
+            controller = design(
+                model,
+                reference,
+                limits=BrysonLimits(**c.get("limits", {})),
+                max_error=c.get("max_error", 3.0),
+                equilibrium=hover,
+            ).controller
+        else:
+            raise ScenarioError(
+                "controller.kind: must be output_zeroing, relaxed_hover or "
+                f"stabilized_output_zeroing, got {kind!r}"
+            )
         return model, controller, x0
 
     def run(self, *, progress: bool = False) -> Trajectory:

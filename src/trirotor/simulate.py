@@ -180,16 +180,14 @@ def _solve_ensemble(dynamic: _Run, static: _Run, x0s, t0, t1, ts):
 
 
 def _outputs(controller: Any, times: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(output, reference) along a run: the controller's output h(t, x) for output zeroing, the
+    position error xi - r(t) for other controllers with a reference, else empty."""
+    ref = getattr(controller, "reference", None)
+    none = np.zeros((len(times), 0))
+    r = np.asarray(jax.vmap(ref)(jnp.asarray(times))) if ref is not None else none
     if isinstance(controller, OutputZeroing):
-        h = np.asarray(jax.vmap(controller.output)(jnp.asarray(times), jnp.asarray(ys)))
-        ref = getattr(controller.output, "reference", None)
-        r = (
-            np.asarray(jax.vmap(ref)(jnp.asarray(times)))
-            if ref is not None
-            else np.zeros((len(times), 0))
-        )
-        return h, r
-    return np.zeros((len(times), 0)), np.zeros((len(times), 0))
+        return np.asarray(jax.vmap(controller.output)(jnp.asarray(times), jnp.asarray(ys))), r
+    return (ys[:, 0:3] - r if ref is not None else none), r
 
 
 def _message(status: str, t_end: float, x_end: np.ndarray, floor: float) -> str:

@@ -61,6 +61,11 @@ class OutputZeroing(eqx.Module):
     K: Float[Array, "m r"]
     degrees: tuple[int, ...] = eqx.field(static=True)
 
+    @property
+    def reference(self) -> Reference | None:
+        """The output's target, if it has one (``PositionOutput``)."""
+        return getattr(self.output, "reference", None)
+
     def _lie(self) -> list:
         return lie_derivatives(self.output, self.model.f, max(self.degrees))
 

@@ -1,0 +1,270 @@
+"""Controllers that fly the trirotor where output zeroing alone does not (beyond the paper).
+
+Both linearize about the spinning hover (paper Eq. 29) on the yaw-free model of
+:mod:`trirotor.reduced`, where the hover is an equilibrium and the linearization time invariant,
+and close the loop with an LQR (python-control, Bryson-rule weights):
+
+- :class:`RelaxedHover` (after Mueller and D'Andrea's "relaxed hover"): u = u* - K (r - r*), r the
+  14-state yaw-free state of the position error. psi is left free; the horizontal error is taken
+  in the yawed frame.
+- :class:`StabilizedOutputZeroing`: the paper's exact output linearization stays as the inner loop
+  (xi''' = v), and the outer loop v = Rz(psi) v_yaw, v_yaw = -K (r - r*) is an LQR on the
+  linearization *of that loop*, fed back from every yaw-free state, attitude and rates included,
+  so the zero dynamics are stabilized instead of left to themselves.
+
+Large moves: the position error fed back is clipped to ``max_error`` metres ("carrot"), and the
+reference can be shaped (:class:`~trirotor.control.references.Switched`, minimum jerk).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from trirotor.analysis.controllability import Linearization, controllability, linearize
+from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
+from trirotor.control.output_zeroing import OutputZeroing, PositionOutput, output_zeroing
+from trirotor.control.references import Reference, SetPoint
+from trirotor.dynamics import EulerModel, QuaternionModel
+from trirotor.reduced import YawReducedModel
+from trirotor.rotation import euler_from_quaternion, euler_rate_matrix
+
+__all__ = [
+    "BrysonLimits",
+    "RelaxedHover",
+    "StabilizedOutputZeroing",
+    "relaxed_hover",
+    "stabilized_output_zeroing",
+    "tilt_from_hover",
+    "yaw_frame_state",
+]
+
+
+def _yaw(psi: Array) -> Array:
+    c, s = jnp.cos(psi), jnp.sin(psi)
+    return jnp.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaw_frame_state(reference: Reference, t: Array, x: Array) -> tuple[Array, Array]:
+    """(r, psi): the yaw-free state of a quaternion state x relative to the target r(t).
+
+    r = [Rz^T (xi - r), Rz^T (xi_dot - r_dot), phi, theta, phi_dot, theta_dot, psi_dot, Omega].
+    """
+    eta = euler_from_quaternion(x[6:10])
+    eta_dot = euler_rate_matrix(eta) @ x[10:13]
+    target, target_rate = jax.jvp(reference, (t,), (jnp.ones_like(t),))
+    Rt = _yaw(eta[2]).T
+    r = jnp.concatenate(
+        [Rt @ (x[0:3] - target), Rt @ (x[3:6] - target_rate), eta[0:2], eta_dot, x[13:]]
+    )
+    return r, eta[2]
+
+
+def _carrot(dr: Array, max_error: float) -> Array:
+    e = dr[0:3]
+    scale = jnp.minimum(1.0, max_error / jnp.maximum(jnp.linalg.norm(e), 1e-300))
+    return dr.at[0:3].set(scale * e)
+
+
+@dataclass(frozen=True)
+class BrysonLimits:
+    """Largest acceptable deviations (Bryson's rule: weight = 1 / limit^2).
+
+    Defaults for a 0.1 kg trirotor: 0.3 m, 1 m/s, 0.2 rad of tilt, 2 rad/s of tilt rate, 2 rad/s
+    of yaw rate, 10 % of the hover rotor speed, and the hover torque (relaxed hover) or 5 m/s^3 of
+    jerk (stabilized output zeroing) as the input.
+    """
+
+    position: float = 0.3
+    velocity: float = 1.0
+    tilt: float = 0.2
+    tilt_rate: float = 2.0
+    yaw_rate: float = 2.0
+    rotor_speed_fraction: float = 0.1
+    torque_fraction: float = 1.0
+    jerk: float = 5.0
+
+    def Q(self, hover_speed: float, n_rotors: int) -> np.ndarray:
+        limits = np.concatenate(
+            [
+                np.full(3, self.position),
+                np.full(3, self.velocity),
+                np.full(2, self.tilt),
+                np.full(2, self.tilt_rate),
+                [self.yaw_rate],
+                np.full(n_rotors, self.rotor_speed_fraction * hover_speed),
+            ]
+        )
+        return np.diag(1.0 / limits**2)
+
+
+def _design(lin: Linearization, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    report = controllability(lin)
+    bad = report.uncontrollable_modes[report.uncontrollable_modes.real >= 0]
+    if len(bad):
+        raise ValueError(
+            "not stabilizable about the spinning hover: uncontrollable modes "
+            f"{np.round(bad, 6).tolist()}"
+        )
+    K, _, eigenvalues = control.lqr(lin.A, lin.B, Q, R)
+    return np.asarray(K), np.asarray(eigenvalues)
+
+
+def _hover(model: QuaternionModel, equilibrium: Equilibrium | None) -> Equilibrium:
+    eq = equilibrium or find_relative_equilibrium(
+        model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag
+    )
+    if not eq.exists:
+        raise ValueError(f"no spinning hover to stabilize: {eq.message}")
+    return eq
+
+
+class RelaxedHover(eqx.Module):
+    """u = u* - K (r - r*) about the spinning hover, r the yaw-free state (see module doc)."""
+
+    reference: Reference
+    K: Float[Array, "m r"]
+    r_star: Float[Array, " r"]
+    u_star: Float[Array, " m"]
+    max_error: float = eqx.field(static=True)
+
+    def __call__(self, t: Array, x: Array) -> Array:
+        r, _ = yaw_frame_state(self.reference, jnp.asarray(t, dtype=float), x)
+        return self.u_star - self.K @ _carrot(r - self.r_star, self.max_error)
+
+
+class StabilizedOutputZeroing(eqx.Module):
+    """Exact output linearization inside, an LQR on all yaw-free states outside."""
+
+    inner: OutputZeroing
+    K: Float[Array, "m r"]
+    r_star: Float[Array, " r"]
+    max_error: float = eqx.field(static=True)
+
+    @property
+    def reference(self) -> Reference:
+        return self.inner.output.reference
+
+    def __call__(self, t: Array, x: Array) -> Array:
+        t = jnp.asarray(t, dtype=float)
+        r, psi = yaw_frame_state(self.reference, t, x)
+        v = _yaw(psi) @ (-self.K @ _carrot(r - self.r_star, self.max_error))
+        alpha, beta = self.inner.alpha_beta(t, x)
+        return jnp.linalg.solve(alpha, v - beta)
+
+
+@dataclass(frozen=True)
+class Design:
+    """A designed controller with its linearization and closed-loop spectrum."""
+
+    controller: RelaxedHover | StabilizedOutputZeroing
+    linearization: Linearization
+    closed_loop_eigenvalues: np.ndarray
+    equilibrium: Equilibrium
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.all(self.closed_loop_eigenvalues.real < 0))
+
+    @property
+    def spin_needed(self) -> bool:
+        """False where a non-spinning hover exists (e.g. a quadrotor): then it is an ordinary
+        hover LQR."""
+        return abs(self.equilibrium.yaw_rate) > 1e-9
+
+
+def relaxed_hover(
+    model: QuaternionModel,
+    reference: Reference | None = None,
+    *,
+    limits: BrysonLimits | None = None,
+    max_error: float = 3.0,
+    equilibrium: Equilibrium | None = None,
+) -> Design:
+    """Design the relaxed-hover LQR (any airframe with a stabilizable spinning hover)."""
+    limits = limits or BrysonLimits()
+    eq = _hover(model, equilibrium)
+    reduced = YawReducedModel(
+        EulerModel(model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag)
+    )
+    lin = linearize(
+        reduced.F,
+        eq.reduced_state,
+        eq.torques,
+        state_names=reduced.state_names,
+        input_names=reduced.input_names,
+        state_scale=np.ones(reduced.n_states),
+    )
+    hover_speed = float(np.max(np.abs(eq.rotor_speeds)))
+    tau = limits.torque_fraction * max(float(np.max(np.abs(eq.torques))), 1e-12)
+    Q = limits.Q(hover_speed, model.n_inputs)
+    K, eigenvalues = _design(lin, Q, np.eye(model.n_inputs) / tau**2)
+    controller = RelaxedHover(
+        reference=reference or SetPoint([0.0, 0.0, 0.0]),
+        K=jnp.asarray(K),
+        r_star=jnp.asarray(eq.reduced_state),
+        u_star=jnp.asarray(eq.torques),
+        max_error=float(max_error),
+    )
+    return Design(controller, lin, eigenvalues, eq)
+
+
+def stabilized_output_zeroing(
+    model: QuaternionModel,
+    reference: Reference | None = None,
+    *,
+    limits: BrysonLimits | None = None,
+    max_error: float = 3.0,
+    equilibrium: Equilibrium | None = None,
+) -> Design:
+    """Design output zeroing (position output) with an outer LQR on every yaw-free state."""
+    limits = limits or BrysonLimits()
+    reference = reference or SetPoint([0.0, 0.0, 0.0])
+    eq = _hover(model, equilibrium)
+    inner = output_zeroing(model, PositionOutput(reference), jnp.asarray(eq.quaternion_state))
+    euler = EulerModel(model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag)
+    reduced = YawReducedModel(euler)
+    design_loop = output_zeroing(
+        euler, PositionOutput(SetPoint([0.0, 0.0, 0.0])), jnp.asarray(eq.euler_state)
+    )
+
+    def closed_loop(r: Array, v: Array) -> Array:
+        """Yaw-free dynamics under u = alpha^-1 (v - beta) (at psi = 0, Rz = I)."""
+        x = reduced.full_state(r)
+        alpha, beta = design_loop.alpha_beta(0.0, x)
+        return reduced.F(r, jnp.linalg.solve(alpha, v - beta))
+
+    lin = linearize(
+        closed_loop,
+        eq.reduced_state,
+        np.zeros(model.n_inputs),
+        state_names=reduced.state_names,
+        input_names=("v_x", "v_y", "v_z"),
+        state_scale=np.ones(reduced.n_states),
+    )
+    hover_speed = float(np.max(np.abs(eq.rotor_speeds)))
+    Q = limits.Q(hover_speed, model.n_inputs)
+    K, eigenvalues = _design(lin, Q, np.eye(model.n_inputs) / limits.jerk**2)
+    controller = StabilizedOutputZeroing(
+        inner=inner,
+        K=jnp.asarray(K),
+        r_star=jnp.asarray(eq.reduced_state),
+        max_error=float(max_error),
+    )
+    return Design(controller, lin, eigenvalues, eq)
+
+
+def tilt_from_hover(x: Array, hover: Equilibrium) -> Array:
+    """Angle (rad) between the body-frame vertical now and at the hover."""
+    from trirotor.analysis.equilibria import vertical_in_body
+
+    R_e = euler_from_quaternion(x[6:10])
+    b = vertical_in_body(R_e[0], R_e[1])
+    b_star = vertical_in_body(*hover.attitude)
+    return jnp.arccos(jnp.clip(b @ b_star, -1.0, 1.0))
