@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -62,6 +63,15 @@ def input_lie_derivative(h: Output, g: Callable[[Array], Array]) -> Callable[[Ar
     return Lgh
 
 
+@eqx.filter_jit
+def _input_rows(h: Output, f, g, t, x, k: int) -> tuple[Array, Array, Array]:
+    """|L_g L_f^k h_i|, |d(L_f^k h_i)/dx| and |g|; compiled once per output/model structure."""
+    hk = lie_derivatives(h, f, k)[-1]
+    grad = jax.jacfwd(hk, argnums=1)(t, x)
+    gx = g(x)
+    return jnp.linalg.norm(grad @ gx, axis=1), jnp.linalg.norm(grad, axis=1), jnp.linalg.norm(gx)
+
+
 def relative_degree(
     h: Output,
     f: Callable[[Array], Array],
@@ -81,15 +91,10 @@ def relative_degree(
     Raises:
         ValueError: if some output does not see the input within ``max_order`` derivatives.
     """
-    hs = lie_derivatives(h, f, max_order - 1)
-    gx = g(x)
-    g_norm = float(jnp.linalg.norm(gx))
     p = int(jnp.size(h(t, x)))
     degrees: list[int | None] = [None] * p
-    for k, hk in enumerate(hs):
-        grad = jax.jit(jax.jacfwd(hk, argnums=1))(t, x)
-        row_norms = np.asarray(jnp.linalg.norm(grad @ gx, axis=1))
-        grad_norms = np.asarray(jnp.linalg.norm(grad, axis=1))
+    for k in range(max_order):
+        row_norms, grad_norms, g_norm = (np.asarray(a) for a in _input_rows(h, f, g, t, x, k))
         for i in range(p):
             if degrees[i] is None and row_norms[i] > tol * grad_norms[i] * g_norm:
                 degrees[i] = k + 1

@@ -310,10 +310,13 @@ def simulate(
     run, floor = _run(plant, controller, x0, opts)
     record = _record(opts, plant, t0, t1, settings)
     if x0.ndim == 2:
-        results = _solve_batch(run, jnp.asarray(x0), t0, t1, jnp.asarray(ts))
+        results = _solve_batch(
+            run, jnp.asarray(x0), jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts)
+        )
         return _trajectories(results, [controller] * len(x0), [floor] * len(x0), record)
     results = [
-        np.asarray(r)[None] for r in _solve_one(run, jnp.asarray(x0), t0, t1, jnp.asarray(ts))
+        np.asarray(r)[None]
+        for r in _solve_one(run, jnp.asarray(x0), jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts))
     ]
     return _trajectories(results, [controller], [floor], record)[0]
 
@@ -360,6 +363,8 @@ def simulate_ensemble(
         raise ValueError("models, controllers: every run must have the same structure")
     dynamic = jax.tree.map(lambda *leaves: jnp.stack(leaves), *[p[0] for p in parts])
     x0 = jnp.stack([jnp.asarray(p[2]) for p in prepared])
-    results = _solve_ensemble(dynamic, static, x0, t0, t1, jnp.asarray(ts))
+    results = _solve_ensemble(
+        dynamic, static, x0, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts)
+    )
     record = _record(opts, prepared[0][1], t0, t1, settings)
     return _trajectories(results, list(controllers), floors, record)

@@ -143,18 +143,19 @@ def test_relative_degree_alpha_singular_set_and_zero_dynamics(relative_equilibri
     x = jnp.asarray(eq.euler_state)
     dec = position_decoupling(model, x)
     assert dec.degrees == (3, 3, 3)
-    s = np.linalg.svd(np.asarray(dec.alpha(0.0, x)), compute_uv=False)
+    alpha = jax.jit(lambda z: dec.alpha(0.0, z))
+    s = np.linalg.svd(np.asarray(alpha(x)), compute_uv=False)
     assert s[-1] > 1e-6 * s[0] and alpha_singular_rotors(af, eq.euler_state) == []
     for i in range(
         3
     ):  # a rotor speed of zero: rank loss; near it, smallest singular value ~ |Omega_i|
         for speed, singular in ((0.0, True), (1e-3, False)):
             xs = x.at[12 + i].set(speed)
-            sv = np.linalg.svd(np.asarray(dec.alpha(0.0, xs)), compute_uv=False)
+            sv = np.linalg.svd(np.asarray(alpha(xs)), compute_uv=False)
             assert (sv[-1] <= 1e-14 * sv[0]) == singular
             assert alpha_singular_rotors(af, np.asarray(xs)) == ([i + 1] if singular else [])
-        near = np.linalg.svd(np.asarray(dec.alpha(0.0, x.at[12 + i].set(1.0))), compute_uv=False)
-        far = np.linalg.svd(np.asarray(dec.alpha(0.0, x.at[12 + i].set(2.0))), compute_uv=False)
+        near = np.linalg.svd(np.asarray(alpha(x.at[12 + i].set(1.0))), compute_uv=False)
+        far = np.linalg.svd(np.asarray(alpha(x.at[12 + i].set(2.0))), compute_uv=False)
         np.testing.assert_allclose(far[-1] / near[-1], 2.0, rtol=1e-3)  # linear in |Omega_i|
     zd = zero_dynamics(af, eq)
     assert zd.dimension == 6 and len(zd.eigenvalues) == 6
