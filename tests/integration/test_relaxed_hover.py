@@ -114,6 +114,12 @@ def test_quadrotor_gets_an_ordinary_hover_lqr():
         assert np.linalg.norm(run.position[-1]) < 0.01
         assert np.degrees(float(tilt_from_hover(jnp.asarray(run.x[-1]), eq))) < 0.1
         assert np.abs(run.rotor_speeds).min() >= 0.5 * np.abs(eq.rotor_speeds).min()
+    # the paper's move with the raw step
+    ref = Switched(SetPoint([0, 0, 0]), SetPoint([20, 25, 30]), 50.0)
+    move = relaxed_hover(model, ref)
+    run = simulate(model, move.controller, eq.quaternion_state, (0.0, 100.0), saveat=1001)
+    assert run.status == "completed" and np.linalg.norm(run.position[-1] - [20, 25, 30]) < 0.01
+    assert np.abs(run.rotor_speeds).min() >= 0.5 * np.abs(eq.rotor_speeds).min()
     with pytest.raises(ValueError, match="3 outputs for 4 inputs"):
         stabilized_output_zeroing(model)
 
