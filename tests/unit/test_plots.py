@@ -1,0 +1,87 @@
+"""Figures read results and never integrate; each is a real, labelled image."""
+
+from __future__ import annotations
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from trirotor import plots, preset
+from trirotor.analysis.controllability import controllability, yaw_free_linearization
+from trirotor.analysis.equilibria import find_equilibrium, find_relative_equilibrium
+from trirotor.analysis.stabilizability import equilibrium_set
+from trirotor.analysis.zero_dynamics import zero_dynamics_map
+from trirotor.dynamics import EulerModel
+from trirotor.trajectory import Trajectory
+
+
+def synthetic(status="completed", n=50):
+    """A hand-made trajectory: plotting must not need a simulation."""
+    t = np.linspace(0.0, 10.0, n)
+    x = np.zeros((n, 16))
+    x[:, 0], x[:, 1], x[:, 2] = np.cos(t), np.sin(t), 0.1 * t
+    x[:, 6] = 1.0
+    x[:, 13:] = 1942.0
+    ref = np.column_stack([np.cos(t), np.sin(t), np.where(t < 5, 0.0, 3.0)])
+    return Trajectory(
+        t=t,
+        x=x,
+        u=np.full((n, 3), 3.5e-3),
+        output=x[:, 0:3] - ref,
+        reference=ref,
+        status=status,
+        message="rotor 2 speed fell to 3 rad/s at t = 10.0000 s"
+        if status != "completed"
+        else "completed",
+    )
+
+
+def texts(fig):
+    found = [t.get_text() for t in fig.texts]
+    for ax in fig.axes:
+        found += [ax.get_xlabel(), ax.get_ylabel(), ax.get_title()]
+        if hasattr(ax, "get_zlabel"):
+            found.append(ax.get_zlabel())
+    return " ".join(found)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        plots.fig3_trajectory_3d,
+        plots.fig4_time_histories,
+        plots.fig5_circle_time_histories,
+        plots.fig6_circle_3d,
+    ],
+)
+def test_paper_figures_are_real_labelled_images(make, tmp_path):
+    fig = make(synthetic())
+    assert "(m)" in texts(fig)
+    path = tmp_path / "fig.png"
+    fig.savefig(path, dpi=80)
+    image = matplotlib.image.imread(path)
+    w, h = fig.get_size_inches() * 80
+    assert image.shape[:2] == (round(h), round(w)) and image.std() > 0.01
+    fig.savefig(tmp_path / "fig.svg")
+    assert (tmp_path / "fig.svg").read_text().startswith("<?xml")
+
+
+def test_figures_of_an_early_end_say_why():
+    fig = plots.fig4_time_histories(synthetic(status="alpha_singular"))
+    assert "run stopped: rotor 2 speed fell" in texts(fig)
+    assert "attitude (deg)" in texts(fig) and "motor torque (N m)" in texts(fig)
+
+
+def test_analysis_figures():
+    af = preset("balanced")
+    eq = find_equilibrium(af)
+    E = equilibrium_set(EulerModel(af), eq)
+    rel = find_relative_equilibrium(preset("paper"))
+    report = controllability(yaw_free_linearization(preset("paper"), rel))
+    fig = plots.singular_values_figure(E, report)
+    assert "dim E = 4" in texts(fig) and "rank 14 of 14" in texts(fig)
+    zmap = zero_dynamics_map(
+        preset("paper"), ("d_r", np.geomspace(2e-3, 3e-2, 4)), ("j", np.geomspace(1e-4, 1e-3, 3))
+    )
+    fig = plots.zero_dynamics_map_figure(zmap, {"paper": (5e-3, 5e-4), "stable": (1.5e-2, 5e-4)})
+    assert "body drag" in texts(fig) and "body inertia" in texts(fig)
