@@ -56,6 +56,26 @@ def integrate(
     return np.asarray(sol.ts), np.asarray(sol.ys)
 
 
+def without_thrust(airframe, *, drag: bool = True):
+    """The airframe with every thrust coefficient zero (and, with drag=False, no rotor drag)."""
+    import dataclasses
+
+    from trirotor import Rotor
+
+    rotors = [
+        Rotor(
+            position=r.position,
+            axis=r.axis,
+            thrust_coefficient=0.0,
+            spin_inertia=r.spin_inertia,
+            drag=r.drag if drag else 0.0,
+            handedness=r.handedness,
+        )
+        for r in airframe.rotors
+    ]
+    return dataclasses.replace(airframe, rotors=tuple(rotors))
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261212)

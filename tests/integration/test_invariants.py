@@ -9,11 +9,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tests.conftest import integrate, smooth_torques
+from tests.conftest import integrate, smooth_torques, without_thrust
 from trirotor import (
     EulerModel,
     QuaternionModel,
-    Rotor,
     preset,
     quaternion_state_from_euler_state,
 )
@@ -27,21 +26,8 @@ UPRIGHT = (np.pi / 4, np.arctan(-1.0 / np.sqrt(2.0)), 0.0)  # body diagonal vert
 
 def free_vehicle(name="paper"):
     """The preset with gravity, thrust and every drag removed: a free body with spinning rotors."""
-    af = preset(name)
-    rotors = [
-        Rotor(
-            position=r.position,
-            axis=r.axis,
-            thrust_coefficient=0.0,
-            spin_inertia=r.spin_inertia,
-            drag=0.0,
-            handedness=r.handedness,
-        )
-        for r in af.rotors
-    ]
-    return dataclasses.replace(
-        af, rotors=tuple(rotors), gravity=jnp.asarray(0.0), body_drag=jnp.zeros((3, 3))
-    )
+    af = without_thrust(preset(name), drag=False)
+    return dataclasses.replace(af, gravity=jnp.asarray(0.0), body_drag=jnp.zeros((3, 3)))
 
 
 def spinning_start(af):

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from tests.conftest import without_thrust
 from trirotor import QuaternionModel, preset
 from trirotor.analysis import find_relative_equilibrium
 from trirotor.analysis.zero_dynamics import zero_dynamics
@@ -126,22 +129,7 @@ def test_quadrotor_gets_an_ordinary_hover_lqr():
 
 def test_unstabilizable_hover_is_reported():
     """A free body (no thrust, no gravity) hovers anywhere, but its position cannot be steered."""
-    import dataclasses
-
-    from trirotor import Rotor
-
-    af = preset("paper")
-    rotors = [
-        Rotor(
-            position=r.position,
-            axis=r.axis,
-            thrust_coefficient=0.0,
-            spin_inertia=r.spin_inertia,
-            drag=r.drag,
-        )
-        for r in af.rotors
-    ]
-    free = dataclasses.replace(af, rotors=tuple(rotors), gravity=jnp.asarray(0.0))
+    free = dataclasses.replace(without_thrust(preset("paper")), gravity=jnp.asarray(0.0))
     with pytest.raises(
         ValueError, match="not stabilizable about the spinning hover: uncontrollable modes"
     ):

@@ -116,6 +116,24 @@ def _design(lin: Linearization, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarra
     return np.asarray(K), np.asarray(eigenvalues)
 
 
+def _yaw_free(model: QuaternionModel) -> YawReducedModel:
+    return YawReducedModel(
+        EulerModel(model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag)
+    )
+
+
+def _linearize(reduced: YawReducedModel, F, eq: Equilibrium, u0, input_names) -> Linearization:
+    """Linearization of yaw-free dynamics F(r, u) at the hover (unscaled: LQR weights scale)."""
+    return linearize(
+        F,
+        eq.reduced_state,
+        u0,
+        state_names=reduced.state_names,
+        input_names=input_names,
+        state_scale=np.ones(reduced.n_states),
+    )
+
+
 def _hover(model: QuaternionModel, equilibrium: Equilibrium | None) -> Equilibrium:
     eq = equilibrium or find_relative_equilibrium(
         model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag
@@ -190,17 +208,8 @@ def relaxed_hover(
     """Design the relaxed-hover LQR (any airframe with a stabilizable spinning hover)."""
     limits = limits or BrysonLimits()
     eq = _hover(model, equilibrium)
-    reduced = YawReducedModel(
-        EulerModel(model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag)
-    )
-    lin = linearize(
-        reduced.F,
-        eq.reduced_state,
-        eq.torques,
-        state_names=reduced.state_names,
-        input_names=reduced.input_names,
-        state_scale=np.ones(reduced.n_states),
-    )
+    reduced = _yaw_free(model)
+    lin = _linearize(reduced, reduced.F, eq, eq.torques, reduced.input_names)
     hover_speed = float(np.max(np.abs(eq.rotor_speeds)))
     tau = limits.torque_fraction * max(float(np.max(np.abs(eq.torques))), 1e-12)
     Q = limits.Q(hover_speed, model.n_inputs)
@@ -228,8 +237,8 @@ def stabilized_output_zeroing(
     reference = reference or SetPoint([0.0, 0.0, 0.0])
     eq = _hover(model, equilibrium)
     inner = output_zeroing(model, PositionOutput(reference), jnp.asarray(eq.quaternion_state))
-    euler = EulerModel(model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag)
-    reduced = YawReducedModel(euler)
+    reduced = _yaw_free(model)
+    euler = reduced.model
     design_loop = output_zeroing(
         euler, PositionOutput(SetPoint([0.0, 0.0, 0.0])), jnp.asarray(eq.euler_state)
     )
@@ -240,14 +249,7 @@ def stabilized_output_zeroing(
         alpha, beta = design_loop.alpha_beta(0.0, x)
         return reduced.F(r, jnp.linalg.solve(alpha, v - beta))
 
-    lin = linearize(
-        closed_loop,
-        eq.reduced_state,
-        np.zeros(model.n_inputs),
-        state_names=reduced.state_names,
-        input_names=("v_x", "v_y", "v_z"),
-        state_scale=np.ones(reduced.n_states),
-    )
+    lin = _linearize(reduced, closed_loop, eq, np.zeros(model.n_inputs), ("v_x", "v_y", "v_z"))
     hover_speed = float(np.max(np.abs(eq.rotor_speeds)))
     Q = limits.Q(hover_speed, model.n_inputs)
     K, eigenvalues = _design(lin, Q, np.eye(model.n_inputs) / limits.jerk**2)
