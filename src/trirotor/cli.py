@@ -253,3 +253,28 @@ def simulate(
     table.add_row("wall time (s)", f"{wall:.2f}")
     table.add_row("written", str(path))
     Console().print(table)
+
+
+@app.command()
+def animate(
+    trajectory: Annotated[
+        Path, typer.Argument(help="a trajectory NetCDF file (trirotor simulate)")
+    ],
+    out: Annotated[Path, typer.Option(help="movie file (.mp4, or .gif)")] = Path("movie.mp4"),
+    airframe: Annotated[
+        str | None, typer.Option(help="preset or TOML file; default: the one the run recorded")
+    ] = None,
+    speed: Annotated[float, typer.Option(help="simulated seconds per second of video")] = 1.0,
+) -> None:
+    """Make the simulation movie (paper Fig. 6) from a saved trajectory."""
+    from trirotor.animation import animate as make_movie
+    from trirotor.trajectory import Trajectory
+
+    try:
+        traj = Trajectory.load(trajectory)
+    except (OSError, KeyError, ValueError) as exc:
+        typer.echo(f"error: {trajectory}: not a trirotor trajectory file ({exc})", err=True)
+        raise typer.Exit(code=2) from None
+    af = _load(airframe or traj.settings.get("airframe", "paper"))
+    path = make_movie(traj, af, out, speed=speed)
+    typer.echo(f"written {path}")
