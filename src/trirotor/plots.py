@@ -25,6 +25,12 @@ __all__ = [
 UPRIGHT_DEG = (45.0, float(np.degrees(-np.arctan(1 / np.sqrt(2.0)))))
 
 
+def _titled(title: str, traj: Trajectory) -> str:
+    """The title, with the scenario and airframe that produced the run when they are known."""
+    where = ", ".join(str(traj.settings[k]) for k in ("scenario", "airframe") if k in traj.settings)
+    return f"{title}\n[{where}]" if where else title
+
+
 def _early_end(fig: Figure, traj: Trajectory) -> None:
     """Say on the figure why a run ended early."""
     if traj.status != "completed":
@@ -76,7 +82,7 @@ def _trajectory_3d(traj: Trajectory, title: str) -> Figure:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
-    ax.set_title(title)
+    ax.set_title(_titled(title, traj))
     ax.legend(loc="upper left", fontsize=8)
     _early_end(fig, traj)
     return fig
@@ -111,7 +117,7 @@ def _time_histories(traj: Trajectory, title: str) -> Figure:
         ax.grid(alpha=0.3)
         if traj.status != "completed":
             ax.axvline(traj.t_end, color="crimson", lw=1.0)
-    fig.suptitle(title)
+    fig.suptitle(_titled(title, traj))
     _early_end(fig, traj)
     return fig
 
