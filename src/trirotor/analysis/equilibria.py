@@ -13,7 +13,7 @@ seeds; whether a solution exists is decided by the residual, which is always rep
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import equinox as eqx
@@ -24,7 +24,6 @@ import scipy.optimize
 
 from trirotor.airframe import Airframe
 from trirotor.dynamics import (
-    EulerModel,
     QuaternionModel,
     Reaction,
     RotorDrag,
@@ -73,7 +72,6 @@ class Equilibrium:
     rotor_drag: RotorDrag
     seeds_tried: int
     message: str
-    extras: dict = field(default_factory=dict)
 
     @property
     def reduced_state(self) -> np.ndarray:
@@ -284,8 +282,3 @@ def find_relative_equilibrium(
         seed=seed,
         tolerance=tolerance,
     )
-
-
-def euler_model(eq: Equilibrium, airframe: Airframe) -> EulerModel:
-    """The Euler model in the conventions of an equilibrium result."""
-    return EulerModel(airframe, reaction=eq.reaction, rotor_drag=eq.rotor_drag)

@@ -46,7 +46,7 @@ def lqr(
     report = controllability(lin)
     bad = report.uncontrollable_modes[report.uncontrollable_modes.real >= 0]
     if len(bad):
-        raise ValueError(f"lqr: not stabilizable; uncontrollable modes {np.round(bad, 6).tolist()}")
+        raise ValueError(f"uncontrollable modes {np.round(bad, 6).tolist()}: not stabilizable")
     m = lin.B.shape[1]
     if input_scale is None:
         input_scale = max(float(np.max(np.abs(lin.u0))), 1e-12)

@@ -20,15 +20,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from trirotor.analysis.controllability import Linearization, controllability, linearize
-from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
+from trirotor.analysis.controllability import Linearization, linearize
+from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium, vertical_in_body
+from trirotor.control.lqr import LQRDesign, lqr
 from trirotor.control.output_zeroing import OutputZeroing, PositionOutput, output_zeroing
 from trirotor.control.references import Reference, SetPoint
 from trirotor.dynamics import EulerModel, QuaternionModel
@@ -104,16 +104,11 @@ class BrysonLimits:
         return np.diag(1.0 / limits**2)
 
 
-def _design(lin: Linearization, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    report = controllability(lin)
-    bad = report.uncontrollable_modes[report.uncontrollable_modes.real >= 0]
-    if len(bad):
-        raise ValueError(
-            "not stabilizable about the spinning hover: uncontrollable modes "
-            f"{np.round(bad, 6).tolist()}"
-        )
-    K, _, eigenvalues = control.lqr(lin.A, lin.B, Q, R)
-    return np.asarray(K), np.asarray(eigenvalues)
+def _design(lin: Linearization, Q: np.ndarray, R: np.ndarray) -> LQRDesign:
+    try:
+        return lqr(lin, Q=Q, R=R)
+    except ValueError as exc:
+        raise ValueError(f"not stabilizable about the spinning hover: {exc}") from None
 
 
 def _yaw_free(model: QuaternionModel) -> YawReducedModel:
@@ -213,15 +208,15 @@ def relaxed_hover(
     hover_speed = float(np.max(np.abs(eq.rotor_speeds)))
     tau = limits.torque_fraction * max(float(np.max(np.abs(eq.torques))), 1e-12)
     Q = limits.Q(hover_speed, model.n_inputs)
-    K, eigenvalues = _design(lin, Q, np.eye(model.n_inputs) / tau**2)
+    lq = _design(lin, Q, np.eye(model.n_inputs) / tau**2)
     controller = RelaxedHover(
         reference=reference or SetPoint([0.0, 0.0, 0.0]),
-        K=jnp.asarray(K),
+        K=jnp.asarray(lq.K),
         r_star=jnp.asarray(eq.reduced_state),
         u_star=jnp.asarray(eq.torques),
         max_error=float(max_error),
     )
-    return Design(controller, lin, eigenvalues, eq)
+    return Design(controller, lin, lq.closed_loop_eigenvalues, eq)
 
 
 def stabilized_output_zeroing(
@@ -252,20 +247,18 @@ def stabilized_output_zeroing(
     lin = _linearize(reduced, closed_loop, eq, np.zeros(model.n_inputs), ("v_x", "v_y", "v_z"))
     hover_speed = float(np.max(np.abs(eq.rotor_speeds)))
     Q = limits.Q(hover_speed, model.n_inputs)
-    K, eigenvalues = _design(lin, Q, np.eye(model.n_inputs) / limits.jerk**2)
+    lq = _design(lin, Q, np.eye(model.n_inputs) / limits.jerk**2)
     controller = StabilizedOutputZeroing(
         inner=inner,
-        K=jnp.asarray(K),
+        K=jnp.asarray(lq.K),
         r_star=jnp.asarray(eq.reduced_state),
         max_error=float(max_error),
     )
-    return Design(controller, lin, eigenvalues, eq)
+    return Design(controller, lin, lq.closed_loop_eigenvalues, eq)
 
 
 def tilt_from_hover(x: Array, hover: Equilibrium) -> Array:
     """Angle (rad) between the body-frame vertical now and at the hover."""
-    from trirotor.analysis.equilibria import vertical_in_body
-
     R_e = euler_from_quaternion(x[6:10])
     b = vertical_in_body(R_e[0], R_e[1])
     b_star = vertical_in_body(*hover.attitude)
