@@ -17,6 +17,7 @@ Conventions (paper Sec. 2, Eq. 1-4, 10, 13):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import tempfile
@@ -26,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import tomli_w
@@ -42,6 +44,7 @@ __all__ = [
     "preset",
     "resolve_airframe",
     "save_airframe",
+    "unnamed",
 ]
 
 
@@ -295,6 +298,20 @@ def _check_keys(data: Mapping[str, Any], expected: frozenset[str], where: str) -
         raise AirframeError(f"{where}: unknown key(s) {unknown}; valid keys are {sorted(expected)}")
     if missing:
         raise AirframeError(f"{where}: missing key(s) {missing}")
+
+
+def unnamed(tree: Any) -> Any:
+    """``tree`` with every :class:`Airframe` in it renamed to "".
+
+    The name is a label but also a static field, so JAX compiles a separate copy of the same
+    computation for every differently named airframe of one structure; compiled entry points
+    strip it first.
+    """
+    return jax.tree_util.tree_map(
+        lambda a: dataclasses.replace(a, name="") if isinstance(a, Airframe) else a,
+        tree,
+        is_leaf=lambda a: isinstance(a, Airframe),
+    )
 
 
 # --------------------------------------------------------------------------- TOML

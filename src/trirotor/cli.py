@@ -278,3 +278,26 @@ def animate(
     af = _load(airframe or traj.settings.get("airframe", "paper"))
     path = make_movie(traj, af, out, speed=speed)
     typer.echo(f"written {path}")
+
+
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option(help="report folder")] = Path("trirotor-report"),
+    quick: Annotated[
+        bool, typer.Option("--quick", help="small budget: short runs, few samples (tests)")
+    ] = False,
+) -> None:
+    """Reproduce the paper: every analysis and scenario, figures, movie and the claims report."""
+    from trirotor.reproduce import reproduce as run_reproduction
+
+    result = run_reproduction(out, quick=quick, progress=True)
+    table = Table(title=f"claims ({len(result.claims)}), {result.seconds:.0f} s")
+    table.add_column("paper")
+    table.add_column("verdict")
+    table.add_column("computed")
+    style = {"confirmed": "green", "refuted": "red"}
+    for c in result.claims:
+        table.add_row(c.where, f"[{style.get(c.verdict, 'yellow')}]{c.verdict}[/]", c.computed)
+    console = Console()
+    console.print(table)
+    console.print(f"written {result.out / 'report.html'} and {len(result.files) - 1} more files")

@@ -22,6 +22,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from trirotor.airframe import unnamed
+
 __all__ = [
     "Decoupling",
     "Output",
@@ -94,7 +96,8 @@ def relative_degree(
     p = int(jnp.size(h(t, x)))
     degrees: list[int | None] = [None] * p
     for k in range(max_order):
-        row_norms, grad_norms, g_norm = (np.asarray(a) for a in _input_rows(h, f, g, t, x, k))
+        rows = _input_rows(*unnamed((h, f, g)), t, x, k)
+        row_norms, grad_norms, g_norm = (np.asarray(a) for a in rows)
         for i in range(p):
             if degrees[i] is None and row_norms[i] > tol * grad_norms[i] * g_norm:
                 degrees[i] = k + 1

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.optimize
 
-from trirotor.airframe import Airframe
+from trirotor.airframe import Airframe, unnamed
 from trirotor.dynamics import (
     QuaternionModel,
     Reaction,
@@ -169,7 +169,7 @@ def _solve(
     model = QuaternionModel(airframe, reaction=reaction, rotor_drag=rotor_drag)
     seeds, Omega_h, rate_scale, b0 = _seeds(airframe, reaction, spinning, n_random, seed)
     n_primary = len(seeds) // (n_random + 1)
-    problem = _Problem(model, spinning, jnp.asarray(Omega_h), jnp.asarray(rate_scale))
+    problem = unnamed(_Problem(model, spinning, jnp.asarray(Omega_h), jnp.asarray(rate_scale)))
     candidates = []
     for z0 in seeds:
         # Seeds come upright first: once one of those converges, the random tilts are not needed.

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import sympy as sp
 
-from trirotor.airframe import Airframe
+from trirotor.airframe import Airframe, unnamed
 from trirotor.analysis.equilibria import Equilibrium
 from trirotor.dynamics import EulerModel, Reaction, RotorDrag
 from trirotor.lie import Decoupling, decoupling, relative_degree
@@ -106,7 +106,7 @@ def zero_dynamics(airframe: Airframe, eq: Equilibrium) -> ZeroDynamics:
     reduced = YawReducedModel(euler)
     x = jnp.asarray(eq.reduced_state)
     degrees = relative_degree(_position, reduced.f, reduced.g, 0.0, x)
-    A_zd, alpha, A_cl, N = eqx.filter_jit(zero_dynamics_jacobian)(reduced, x, degrees)
+    A_zd, alpha, A_cl, N = eqx.filter_jit(zero_dynamics_jacobian)(unnamed(reduced), x, degrees)
     defect = float(jnp.linalg.norm(A_cl @ N - N @ A_zd) / jnp.linalg.norm(A_cl))
     eigenvalues = np.concatenate([np.asarray(jnp.linalg.eigvals(A_zd)), [0.0]])
     order = np.argsort(-eigenvalues[:-1].real)

@@ -1,0 +1,183 @@
+"""The report as Markdown and as one self-contained HTML page (figures embedded as data URIs)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from trirotor.reproduce.claims import Claim
+
+__all__ = ["SECTIONS", "claims_markdown", "render_html", "render_markdown"]
+
+SECTIONS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    "model": (
+        "Model structure and the reaction torque",
+        "State counts and relative degrees are read off the numeric model at the spinning hover; "
+        "the reaction-torque test removes thrust, gravity and drag, applies random motor "
+        "torques and measures the rate of change of the total angular momentum.",
+        (),
+    ),
+    "equilibria": (
+        "Equilibria: Eq. 24-26 and Eq. 29",
+        "The equilibrium and the spinning relative equilibrium are solved numerically "
+        "(Levenberg-Marquardt on the 16-state model), the closed forms are derived with sympy "
+        "and compared symbolically with the paper's, in both reaction conventions.",
+        (),
+    ),
+    "theorems": (
+        "Theorems 1 and 2: the equilibrium set against the number of inputs",
+        "dim E is the nullity of dF/d(x, u) at a true equilibrium (singular values below, "
+        "left); Ishikawa-Sampei's necessary condition for LAS is dim E = number of inputs.",
+        ("singular_values",),
+    ),
+    "controllability": (
+        "Controllability of the yaw-free model (Eq. 30)",
+        "Kalman and PBH ranks of the 14-state yaw-free linearization at the spinning hover, in "
+        "scaled variables (singular values above, right).",
+        (),
+    ),
+    "zero-dynamics": (
+        "Relative degree and zero dynamics (Eq. 31-42)",
+        "The zero dynamics of the position output at the spinning hover, over body drag and "
+        "body inertia, with the presets marked; and the paper preset under h1, where the "
+        "unstable zero dynamics drive a rotor speed to zero (alpha singular).",
+        ("zero_dynamics_map", "h1_paper_airframe"),
+    ),
+    "h1-h2": (
+        "h1 vs h2: basins over initial attitudes (Fig. 3-4)",
+        "Each controller is run from a spread of initial attitudes (random tilt direction and "
+        "yaw) in one batched call; a run counts as upright when it completes and ends within "
+        "the stated tilt of the upright hover attitude. Below: the paper's scenario, the "
+        "spiral target switched from [0, 0, 0] to [20, 25, 30].",
+        ("basins_h1_h2", "fig3_spiral_3d", "fig4_spiral"),
+    ),
+    "h3": (
+        "h3: circle motion (Sec. 4.3, Fig. 5-6)",
+        "Tracking error, the body's mean spin rate and the orbit period over the second half "
+        "of the run; the movie (movie.mp4) shows the same run.",
+        ("fig5_circle", "fig6_circle_3d"),
+    ),
+    "flies": (
+        "What flies on the paper's airframe",
+        "The relaxed-hover LQR about the spinning hover and output zeroing with a stabilizing "
+        "outer loop, from perturbed starts and on the paper's move.",
+        ("relaxed_hover_move", "relaxed_hover_move_3d", "stabilized_oz_move"),
+    ),
+}
+
+_VERDICT_CLASS = {
+    "confirmed": "confirmed",
+    "refuted": "refuted",
+    "holds only for some parameters": "partial",
+}
+
+
+def _atomic_write(path: Path, text: str) -> Path:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def claims_markdown(claims: list[Claim], link_prefix: str = "") -> str:
+    """The claims table in Markdown (the README quotes it)."""
+    cell = lambda s: str(s).replace("|", "\\|")  # noqa: E731
+    rows = [
+        "| paper | claim | computed | verdict | evidence |",
+        "|---|---|---|---|---|",
+    ]
+    rows += [
+        f"| {cell(c.where)} | {cell(c.statement)} | {cell(c.computed)} | **{c.verdict}** | "
+        f"[{c.evidence}]({link_prefix}#{c.evidence}) |"
+        for c in claims
+    ]
+    return "\n".join(rows) + "\n"
+
+
+def render_markdown(
+    path: Path, claims: list[Claim], analysis: dict[str, Any], context: dict[str, Any]
+) -> Path:
+    """report.md: the claims table, then one section per kind of evidence."""
+    parts = [
+        "# trirotor: the paper reproduced\n",
+        f"Budget: {analysis['budget']}. Every verdict below is computed from the numbers in "
+        "`analysis.json`; figures are in `figures/`, trajectories in `data/`.\n",
+        "## Claims\n",
+        claims_markdown(claims),
+    ]
+    available = set(context["figures"])
+    for anchor, (title, text, figures) in SECTIONS.items():
+        parts.append(f'<a id="{anchor}"></a>\n\n## {title}\n\n{text}\n')
+        parts += [
+            f"- **{c.where}** ({c.verdict}): {c.computed}" for c in claims if c.evidence == anchor
+        ]
+        parts.append("")
+        parts += [f"![{f}](figures/{f}.png)\n" for f in figures if f in available]
+    return _atomic_write(path, "\n".join(parts))
+
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; color: #222; }
+table { border-collapse: collapse; width: 100%; font-size: 0.9em; }
+th, td { border: 1px solid #ccc; padding: 0.4em; vertical-align: top; text-align: left; }
+th { background: #f3f3f3; }
+.confirmed { background: #e3f6e3; } .refuted { background: #fbe3e3; }
+.partial { background: #fff4d6; }
+img { max-width: 100%; border: 1px solid #eee; margin: 0.5em 0; }
+section { margin-top: 2em; }
+"""
+
+
+def render_html(path: Path, claims: list[Claim], analysis: dict[str, Any], figures: Path) -> Path:
+    """report.html: one page, no external resources (figures as base64 PNG data URIs)."""
+    esc = html.escape
+    rows = "\n".join(
+        f'<tr class="claim {_VERDICT_CLASS[c.verdict]}" id="claim-{esc(c.id)}">'
+        f"<td>{esc(c.where)}</td><td>{esc(c.statement)}</td><td>{esc(c.computed)}</td>"
+        f"<td><strong>{esc(c.verdict)}</strong></td>"
+        f'<td><a href="#{esc(c.evidence)}">{esc(c.evidence)}</a></td></tr>'
+        for c in claims
+    )
+    sections = []
+    for anchor, (title, text, names) in SECTIONS.items():
+        items = "".join(
+            f"<li><strong>{esc(c.where)}</strong> ({esc(c.verdict)}): {esc(c.computed)}</li>"
+            for c in claims
+            if c.evidence == anchor
+        )
+        images = "".join(
+            f'<figure><img alt="{esc(n)}" src="data:image/png;base64,'
+            f'{base64.b64encode((figures / f"{n}.png").read_bytes()).decode()}">'
+            f"<figcaption>{esc(n)}.png</figcaption></figure>"
+            for n in names
+            if (figures / f"{n}.png").exists()
+        )
+        sections.append(
+            f'<section id="{anchor}"><h2>{esc(title)}</h2><p>{esc(text)}</p>'
+            f"<ul>{items}</ul>{images}</section>"
+        )
+    page = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>trirotor: the paper reproduced</title><style>{_STYLE}</style></head>
+<body><h1>trirotor: the paper reproduced</h1>
+<p>Budget: {esc(analysis["budget"])}. Every verdict is computed from the numbers in
+analysis.json (beside this page); trajectories are in data/, the movie is movie.mp4.</p>
+<h2 id="claims">Claims</h2>
+<table id="claims-table"><thead><tr><th>paper</th><th>claim</th><th>computed</th>
+<th>verdict</th><th>evidence</th></tr></thead>
+<tbody>
+{rows}
+</tbody></table>
+{"".join(sections)}
+</body></html>
+"""
+    return _atomic_write(path, page)
