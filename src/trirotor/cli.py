@@ -301,3 +301,20 @@ def reproduce(
     console = Console()
     console.print(table)
     console.print(f"written {result.out / 'report.html'} and {len(result.files) - 1} more files")
+
+
+@app.command()
+def bench(
+    out: Annotated[Path, typer.Option(help="folder for bench.md and bench.json")] = Path("."),
+    quick: Annotated[
+        bool, typer.Option("--quick", help="short runs that only check the machinery")
+    ] = False,
+) -> None:
+    """Benchmark the fast simulation path against numpy + solve_ivp, MuJoCo and JAX."""
+    from trirotor.benchmark.suite import run_benchmarks, to_markdown, write_results
+
+    with Console().status("benchmarking (one process, one run; keep the machine idle)"):
+        results = run_benchmarks(quick=quick)
+    paths = write_results(results, out)
+    Console().print(to_markdown(results), markup=False, highlight=False)
+    typer.echo(f"written {', '.join(str(p) for p in paths)}")

@@ -20,16 +20,21 @@ import jax.numpy as jnp
 import numpy as np
 
 from trirotor.airframe import resolve_airframe
-from trirotor.analysis.equilibria import find_relative_equilibrium
+from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
 from trirotor.control.output_zeroing import PositionOutput, output_zeroing
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
-from trirotor.control.relaxed_hover import BrysonLimits, relaxed_hover, stabilized_output_zeroing
+from trirotor.control.relaxed_hover import (
+    BrysonLimits,
+    Design,
+    relaxed_hover,
+    stabilized_output_zeroing,
+)
 from trirotor.dynamics import QuaternionModel
 from trirotor.rotation import quaternion_from_euler
 from trirotor.simulate import simulate
 from trirotor.trajectory import Trajectory
 
-__all__ = ["Scenario", "ScenarioError", "list_scenarios", "load_scenario"]
+__all__ = ["Scenario", "ScenarioError", "Setup", "list_scenarios", "load_scenario"]
 
 
 class ScenarioError(ValueError):
@@ -82,6 +87,18 @@ def _vector(value: Any, key: str) -> np.ndarray:
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ScenarioError(f"{key}: expected 3 finite numbers, got {value!r}")
     return arr
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What :meth:`Scenario.setup` builds."""
+
+    model: QuaternionModel
+    controller: Any
+    x0: np.ndarray
+    hover: Equilibrium
+    design: Design | None
+    """The relaxed-hover / stabilized-output-zeroing design; None for output zeroing."""
 
 
 @dataclass(frozen=True)
@@ -146,6 +163,12 @@ class Scenario:
 
     def build(self) -> tuple[QuaternionModel, Any, np.ndarray]:
         """(plant, controller, x0): x0 is the airframe's spinning hover, moved and tilted."""
+        setup = self.setup()
+        return setup.model, setup.controller, setup.x0
+
+    def setup(self) -> Setup:
+        """Plant, controller, initial state and, for the hover-stabilizing kinds, the design
+        (linearization and closed-loop spectrum)."""
         d = self.data
         af = resolve_airframe(d["airframe"])
         conventions = {
@@ -171,6 +194,7 @@ class Scenario:
         c = d.get("controller", {})
         kind = c.get("kind", "output_zeroing")
         reference = self.reference()
+        design = None
         if kind == "output_zeroing":
             controller = output_zeroing(
                 model,
@@ -181,23 +205,29 @@ class Scenario:
                 input_weight=c.get("input_weight", 1.0),
             )
         elif kind in ("relaxed_hover", "stabilized_output_zeroing"):
-            design = relaxed_hover if kind == "relaxed_hover" else stabilized_output_zeroing
-            controller = design(
+            make = relaxed_hover if kind == "relaxed_hover" else stabilized_output_zeroing
+            design = make(
                 model,
                 reference,
                 limits=BrysonLimits(**c.get("limits", {})),
                 max_error=c.get("max_error", 3.0),
                 equilibrium=hover,
-            ).controller
+            )
+            controller = design.controller
         else:
             raise ScenarioError(
                 "controller.kind: must be output_zeroing, relaxed_hover or "
                 f"stabilized_output_zeroing, got {kind!r}"
             )
-        return model, controller, x0
+        return Setup(model, controller, x0, hover, design)
 
-    def run(self, *, progress: bool = False) -> Trajectory:
-        model, controller, x0 = self.build()
+    def run(
+        self, *, progress: bool = False, backend: str = "jax", setup: Setup | None = None
+    ) -> Trajectory:
+        """Simulate the scenario (``backend`` as in :func:`~trirotor.simulate.simulate`);
+        ``setup`` reuses a :meth:`setup` made before."""
+        setup = setup or self.setup()
+        model, controller, x0 = setup.model, setup.controller, setup.x0
         d = self.data
         options = dict(d.get("solver", {}))
         try:
@@ -208,6 +238,7 @@ class Scenario:
                 (0.0, float(d["duration"])),
                 saveat=int(d.get("saveat", 1001)),
                 progress=progress,
+                backend=backend,
                 settings={"scenario": self.name, "source": self.source},
                 **options,
             )

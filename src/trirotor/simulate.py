@@ -28,9 +28,10 @@ from trirotor.control.output_zeroing import OutputZeroing
 from trirotor.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
 from trirotor.trajectory import Trajectory
 
-__all__ = ["EVENTS", "SimulationOptions", "simulate", "simulate_ensemble"]
+__all__ = ["BACKENDS", "EVENTS", "SimulationOptions", "simulate", "simulate_ensemble"]
 
 EVENTS = ("alpha_singular", "non_finite", "divergence")
+BACKENDS = ("jax", "numba")
 
 Controller = Callable[[jax.Array, jax.Array], jax.Array]
 
@@ -271,6 +272,11 @@ def _run(plant, controller, x0: np.ndarray, opts: SimulationOptions) -> tuple[_R
     return _Run(plant, controller, jnp.asarray(floor), jnp.asarray(ceiling), opts), floor
 
 
+def _check_backend(backend: str) -> None:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
+
+
 def _record(opts, plant, t0, t1, settings):
     return {
         "solver": opts.solver, "rtol": opts.rtol, "atol": opts.atol, "dt": opts.dt,
@@ -287,6 +293,7 @@ def simulate(
     *,
     saveat: int | Sequence[float] = 201,
     settings: dict[str, Any] | None = None,
+    backend: Literal["jax", "numba"] = "jax",
     **options: Any,
 ) -> Trajectory | list[Trajectory]:
     """Simulate ``model`` under ``controller(t, x) -> u`` from ``x0`` over ``t_span``.
@@ -299,16 +306,29 @@ def simulate(
         t_span: (t0, t1) in s.
         saveat: number of equally spaced save times, or the times themselves.
         settings: extra entries recorded on the Trajectory (e.g. the scenario).
+        backend: ``"jax"`` (diffrax, the reference) or ``"numba"``: generated CPU kernels with
+            the same methods (tsit5, dopri5, rk4), events and results, batches in parallel
+            (:mod:`trirotor.fast`; controllers as ``trirotor.fast.lower`` supports them).
         **options: :class:`SimulationOptions` fields (solver, rtol, atol, dt, event limits,
-            progress: a progress bar for single runs).
+            progress: a progress bar for single runs of the jax backend).
 
     Returns:
         A :class:`Trajectory`, or a list of them for a batch. A run stopped by an event ends at
         the event time, with ``status`` and ``message`` saying why.
     """
+    _check_backend(backend)
     opts, plant, x0, t0, t1, ts = _prepare(model, x0, t_span, saveat, options)
     run, floor = _run(plant, controller, x0, opts)
     record = _record(opts, plant, t0, t1, settings)
+    if backend == "numba":
+        from trirotor.fast.simulate import simulate_numba
+
+        x0s = np.atleast_2d(x0)
+        N, ceiling = len(x0s), float(run.rotor_ceiling)
+        out = simulate_numba(
+            [plant] * N, [controller] * N, x0s, t0, t1, ts, opts, [floor] * N, [ceiling] * N, record
+        )
+        return out if x0.ndim == 2 else out[0]
     if x0.ndim == 2:
         results = _solve_batch(
             run, jnp.asarray(x0), jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts)
@@ -329,12 +349,15 @@ def simulate_ensemble(
     *,
     saveat: int | Sequence[float] = 201,
     settings: dict[str, Any] | None = None,
+    backend: Literal["jax", "numba"] = "jax",
     **options: Any,
 ) -> list[Trajectory]:
     """Batch over parameters: run i simulates ``models[i]`` under ``controllers[i]`` from
     ``x0s[i]``, all in one ``jax.vmap``-ed compiled call. Models and controllers must share their
     structure (same rotor count, conventions and controller kind) and differ only in numbers, e.g.
-    airframes made with ``eqx.tree_at`` and controllers designed on each."""
+    airframes made with ``eqx.tree_at`` and controllers designed on each. ``backend="numba"``
+    runs them in parallel on the CPU cores instead, with one parameter vector per run."""
+    _check_backend(backend)
     if not len(models) == len(controllers) == len(x0s):
         raise ValueError(
             f"models, controllers, x0s: need equal lengths, got {len(models)}, "
@@ -361,10 +384,19 @@ def simulate_ensemble(
         jax.tree.structure(p[0]) != jax.tree.structure(parts[0][0]) or p[1] != static for p in parts
     ):
         raise ValueError("models, controllers: every run must have the same structure")
+    record = _record(opts, prepared[0][1], t0, t1, settings)
+    if backend == "numba":
+        from trirotor.fast.simulate import simulate_numba
+
+        plants = [p[1] for p in prepared]
+        x0s = np.stack([p[2] for p in prepared])
+        ceilings = [float(r.rotor_ceiling) for r in runs]
+        return simulate_numba(
+            plants, list(controllers), x0s, t0, t1, ts, opts, floors, ceilings, record
+        )
     dynamic = jax.tree.map(lambda *leaves: jnp.stack(leaves), *[p[0] for p in parts])
     x0 = jnp.stack([jnp.asarray(p[2]) for p in prepared])
     results = _solve_ensemble(
         dynamic, static, x0, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts)
     )
-    record = _record(opts, prepared[0][1], t0, t1, settings)
     return _trajectories(results, list(controllers), floors, record)

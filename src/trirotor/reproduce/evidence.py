@@ -16,14 +16,14 @@ import numpy as np
 
 from trirotor.airframe import Airframe
 from trirotor.analysis.closed_forms import paper_equations, symmetric_parameters
-from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
+from trirotor.analysis.equilibria import Equilibrium
 from trirotor.analysis.stabilizability import random_equilibrium_airframe, stabilizability
 from trirotor.analysis.zero_dynamics import position_decoupling
 from trirotor.control.relaxed_hover import tilt_from_hover
 from trirotor.dynamics import EulerModel, QuaternionModel
 from trirotor.lie import relative_degree
 from trirotor.rotation import quaternion_from_euler
-from trirotor.scenarios import Scenario
+from trirotor.scenarios import Scenario, Setup
 from trirotor.simulate import simulate
 from trirotor.trajectory import Trajectory
 
@@ -243,10 +243,13 @@ def basin(
     max_tilt_deg: float,
     upright_deg: float = 2.0,
     seed: int = 0,
+    backend: str = "jax",
+    setup: Setup | None = None,
 ) -> tuple[Basin, list[Trajectory]]:
-    """Run ``scenario`` from n initial attitudes in one batched call; measure the final tilt."""
-    plant, controller, x0 = scenario.build()
-    hover = find_relative_equilibrium(plant.airframe, reaction=plant.reaction)
+    """Run ``scenario`` from n initial attitudes in one batched call; measure the final tilt.
+    ``setup`` reuses the scenario's plant and controller made before."""
+    setup = setup or scenario.setup()
+    plant, controller, x0, hover = setup.model, setup.controller, setup.x0, setup.hover
     X = np.tile(x0, (n, 1))
     X[:, 6:10] = attitude_spread(hover, n, max_tilt_deg=max_tilt_deg, seed=seed)
     runs = simulate(
@@ -256,6 +259,7 @@ def basin(
         (0.0, float(scenario.data["duration"])),
         saveat=int(scenario.data.get("saveat", 201)),
         settings={"scenario": scenario.name, "airframe": scenario.data["airframe"]},
+        backend=backend,
         **dict(scenario.data.get("solver", {})),
     )
     initial = tilt_deg(X, hover)

@@ -28,7 +28,6 @@ from trirotor.analysis.report import analyze
 from trirotor.analysis.stabilizability import stabilizability
 from trirotor.analysis.zero_dynamics import zero_dynamics, zero_dynamics_map
 from trirotor.animation import animate
-from trirotor.control.relaxed_hover import relaxed_hover, stabilized_output_zeroing
 from trirotor.reproduce import claims, evidence
 from trirotor.reproduce.render import render_html, render_markdown
 from trirotor.scenarios import load_scenario
@@ -60,7 +59,7 @@ FULL = Budget(
     theorem2_layouts=10,
     scenario_duration=None,
     map_points=12,
-    movie_seconds=20.0,
+    movie_seconds=10.0,
 )
 QUICK = Budget(
     basin_runs=6,
@@ -74,6 +73,9 @@ QUICK = Budget(
 )
 
 FIGURE_DPI = 90
+BACKEND = "numba"
+"""Every closed-loop run goes through the compiled kernels (:mod:`trirotor.fast`); the tests
+check them against the diffrax reference simulator."""
 
 
 @dataclass(frozen=True)
@@ -125,33 +127,35 @@ def _scenario(name: str, budget: Budget, **overrides: Any):
 def _flight(
     kind: str, budget: Budget, upright_deg: float = 1.0
 ) -> tuple[dict[str, Any], Trajectory]:
-    """A hover-stabilizing design on the paper preset: perturbed starts, then the paper's move."""
-    move = _scenario(
-        "relaxed-hover-move" if kind == "relaxed_hover" else "stabilized-oz-move", budget
-    )
-    recovery = move.with_overrides(
-        {"reference.switch.time": 1e9, "duration": budget.scenario_duration or 20.0}
-    )
+    """A hover-stabilizing design on the paper preset: perturbed starts, then the paper's move.
+
+    The perturbed starts use the move's controller before its target switch (one design)."""
+    name = "relaxed-hover-move" if kind == "relaxed_hover" else "stabilized-oz-move"
+    move = _scenario(name, budget)
+    setup = move.setup()
+    before_switch = float(move.data["reference"]["switch"]["time"])
+    recovery = move.with_overrides({"duration": min(before_switch, 20.0)})
     recovered, _ = evidence.basin(
-        recovery, budget.recovery_runs, max_tilt_deg=20.0, upright_deg=upright_deg, seed=1
+        recovery,
+        budget.recovery_runs,
+        max_tilt_deg=20.0,
+        upright_deg=upright_deg,
+        seed=1,
+        backend=BACKEND,
+        setup=setup,
     )
-    traj = move.run()
-    plant, _, _ = move.build()
-    hover = find_relative_equilibrium(plant.airframe)
-    design = (relaxed_hover if kind == "relaxed_hover" else stabilized_output_zeroing)(
-        plant, equilibrium=hover
-    )
+    traj = move.run(backend=BACKEND, setup=setup)
     d = recovered.to_dict()
     return (
         {
-            "closed_loop_stable": design.stable,
-            "closed_loop_max_real": float(design.closed_loop_eigenvalues.real.max()),
+            "closed_loop_stable": setup.design.stable,
+            "closed_loop_max_real": float(setup.design.closed_loop_eigenvalues.real.max()),
             "runs": d["runs"],
             "upright_fraction": d["upright_fraction"],
             "upright_threshold_deg": upright_deg,
             "move_status": traj.status,
             "move_final_error": float(np.linalg.norm(traj.position[-1] - traj.reference[-1])),
-            "move_max_tilt_deg": float(evidence.tilt_deg(traj.x, hover).max()),
+            "move_max_tilt_deg": float(evidence.tilt_deg(traj.x, setup.hover).max()),
         },
         traj,
     )
@@ -265,6 +269,7 @@ def _basins(budget: Budget) -> dict[tuple[str, str], evidence.Basin]:
             load_scenario(name).with_overrides(overrides),
             budget.basin_runs,
             max_tilt_deg=budget.basin_tilt_deg,
+            backend=BACKEND,
         )
     return out
 
@@ -375,7 +380,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
 
         def scenarios() -> None:
             names = ("h1-setpoint", "h1-paper-airframe", "h2-spiral", "h3-circle")
-            r["trajectories"] = {n: _scenario(n, budget).run() for n in names}
+            r["trajectories"] = {n: _scenario(n, budget).run(backend=BACKEND) for n in names}
             h3 = load_scenario("h3-circle").data["reference"]
             r["h3"] = evidence.spin_and_orbit(
                 r["trajectories"]["h3-circle"], float(h3["frequency"])

@@ -1,0 +1,360 @@
+"""`trirotor bench`: the numba fast path against the baselines, in one process and one run.
+
+Cases (issue #7):
+
+- closed loop, 100 s at 1 ms RK4 steps: ``h2-spiral`` (output zeroing on ``stable``) and
+  ``relaxed-hover-move`` (relaxed-hover LQR on ``paper``); the fast path against the numpy RK4
+  loop, scipy's solve_ivp at the fast path's accuracy, and the JAX reference simulator;
+- open loop from the ``paper`` preset's spinning hover (perturbed, zero motor torque), 1 s: the
+  fast path's RK4 per step against MuJoCo's RK4 (thrust and drag applied each step);
+- batched closed loop: ``h2-spiral`` from many initial states, both cores;
+- compile time of the fast path: first call in a fresh process, and a second process that finds
+  the kernels in the disk cache;
+- achieved floating-point throughput: generated-code operation count x steps / time, against an
+  estimate of the machine's peak.
+
+Every accuracy is the state error against the tight-tolerance reference trajectory of
+:mod:`trirotor.benchmark.measure`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trirotor.benchmark import measure
+from trirotor.simulate import simulate
+
+__all__ = ["Budget", "run_benchmarks", "to_markdown", "write_results"]
+
+
+class Budget:
+    """Sizes of the runs: the full benchmark, or a quick one that only checks the machinery."""
+
+    def __init__(self, quick: bool):
+        self.quick = quick
+        self.duration = 5.0 if quick else 100.0
+        self.dt = 1e-3
+        self.batch = 200 if quick else 10_000
+        self.batch_duration = 0.2 if quick else 1.0
+        self.repeat = 1 if quick else 3
+
+
+def _best_of(repeat: int, fn) -> tuple[float, Any]:
+    best, out = math.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - start)
+    return best, out
+
+
+def fast_closed_loop(name: str, budget: Budget, n_save: int = 1001) -> dict[str, Any]:
+    """The fast path (numba RK4 at dt) on a scenario's closed loop, after compilation."""
+    plant, controller, x0 = measure.scenario(name)
+    _, x_ref = measure.reference_trajectory(name, budget.duration, n_save)
+    ts = np.linspace(0.0, budget.duration, n_save)
+
+    def run():
+        return simulate(
+            plant,
+            controller,
+            x0,
+            (0.0, budget.duration),
+            saveat=ts,
+            solver="rk4",
+            dt=budget.dt,
+            backend="numba",
+        )
+
+    start = time.perf_counter()
+    run()
+    first = time.perf_counter() - start
+    wall, traj = _best_of(budget.repeat, run)
+    steps = math.ceil(budget.duration / np.nextafter(budget.dt, np.inf))
+    return {
+        "scenario": name,
+        "duration": budget.duration,
+        "dt": budget.dt,
+        "steps": steps,
+        "first_call": first,
+        "wall_time": wall,
+        "time_per_step": wall / steps,
+        "errors": measure.state_errors(traj.x[:n_save], x_ref),
+    }
+
+
+def fast_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) -> dict[str, Any]:
+    """The fast path's RK4 per step on the open-loop case (zero torque), with its error."""
+    plant, x0, _ = measure.open_loop_case("paper")
+    ts = np.linspace(0.0, duration, n_save)
+    ref = simulate(
+        plant, None, x0, (0.0, duration), saveat=ts, solver="dopri8", rtol=1e-12, atol=1e-12
+    )
+
+    def run():
+        return simulate(
+            plant, None, x0, (0.0, duration), saveat=ts, solver="rk4", dt=budget.dt, backend="numba"
+        )
+
+    run()
+    wall, traj = _best_of(max(budget.repeat, 3), run)
+    steps = math.ceil(duration / np.nextafter(budget.dt, np.inf))
+    return {
+        "duration": duration,
+        "steps": steps,
+        "wall_time": wall,
+        "time_per_step": wall / steps,
+        "errors": measure.state_errors(traj.x, ref.x),
+    }
+
+
+def mujoco_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) -> dict[str, Any]:
+    """MuJoCo RK4 on the same open-loop case (zero torque), forces applied each step."""
+    from trirotor.benchmark.mujoco_baseline import MujocoVehicle
+
+    plant, x0, torques = measure.open_loop_case("paper")
+    zero = np.zeros_like(torques)
+    ts = np.linspace(0.0, duration, n_save)
+    ref = simulate(
+        plant, None, x0, (0.0, duration), saveat=ts, solver="dopri8", rtol=1e-12, atol=1e-12
+    )
+    vehicle = MujocoVehicle(plant.airframe, budget.dt)
+    n = round(duration / budget.dt)
+    every = round(n / (n_save - 1))
+    wall, out = _best_of(max(budget.repeat, 3), lambda: vehicle.run(x0, zero, n, save_every=every))
+    return {
+        "duration": duration,
+        "steps": n,
+        "wall_time": wall,
+        "time_per_step": wall / n,
+        "bare_mj_step": vehicle.time_bare_steps(x0, zero, n) / n,
+        "errors": measure.state_errors(out.x, ref.x),
+    }
+
+
+def fast_batch(budget: Budget) -> dict[str, Any]:
+    """``h2-spiral`` from ``budget.batch`` perturbed initial states, in parallel on all cores."""
+    plant, controller, x0 = measure.scenario("h2-spiral")
+    rng = np.random.default_rng(0)
+    X = np.tile(x0, (budget.batch, 1))
+    X[:, 0:3] += rng.normal(scale=0.2, size=(budget.batch, 3))
+    X[:, 3:6] += rng.normal(scale=0.1, size=(budget.batch, 3))
+
+    def run():
+        return simulate(
+            plant,
+            controller,
+            X,
+            (0.0, budget.batch_duration),
+            saveat=2,
+            solver="rk4",
+            dt=budget.dt,
+            backend="numba",
+        )
+
+    simulate(plant, controller, X[:2], (0.0, 0.01), saveat=2, solver="rk4", dt=budget.dt,
+             backend="numba")  # fmt: skip
+    wall, runs = _best_of(1, run)
+    steps = math.ceil(budget.batch_duration / np.nextafter(budget.dt, np.inf))
+    return {
+        "runs": budget.batch,
+        "duration": budget.batch_duration,
+        "steps_per_run": steps,
+        "completed": sum(r.status == "completed" for r in runs),
+        "wall_time": wall,
+        "state_steps_per_second": budget.batch * steps / wall,
+        "cores": os.cpu_count(),
+    }
+
+
+_COMPILE_PROBE = """
+import time, sys
+start = time.perf_counter()
+from trirotor.benchmark import measure
+from trirotor.simulate import simulate
+plant, controller, x0 = measure.scenario("h2-spiral")
+ready = time.perf_counter()
+simulate(plant, controller, x0, (0.0, 0.01), saveat=2, solver="rk4", dt=1e-3, backend="numba")
+print(time.perf_counter() - ready)
+"""
+
+
+def compile_times(cache: Path) -> dict[str, Any]:
+    """Time to the first fast-path result in a fresh process with an empty kernel cache, then in
+    a second process that finds the kernels on disk (controller design excluded)."""
+    env = {**os.environ, "TRIROTOR_CACHE_DIR": str(cache)}
+    times = []
+    for _ in range(2):
+        out = subprocess.run(
+            [sys.executable, "-c", _COMPILE_PROBE],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        times.append(float(out.stdout.strip().splitlines()[-1]))
+    return {"first_process": times[0], "second_process": times[1], "cache": str(cache)}
+
+
+def peak_flops() -> dict[str, Any]:
+    """Estimated double-precision peak: cores x clock x flops per cycle (2 FMA units, the
+    widest vector the CPU flags show)."""
+    flags, mhz = "", None
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+        flags = next((ln for ln in text.splitlines() if ln.startswith("flags")), "")
+        mhz = float(next(ln for ln in text.splitlines() if ln.startswith("cpu MHz")).split(":")[1])
+    except (OSError, StopIteration, ValueError):
+        pass
+    width = 8 if "avx512f" in flags else 4 if "avx2" in flags else 2
+    per_cycle = 2 * 2 * width  # two FMA pipes, 2 flops per FMA lane
+    cores = os.cpu_count() or 1
+    return {
+        "cores": cores,
+        "clock_ghz": None if mhz is None else mhz / 1e3,
+        "flops_per_cycle": per_cycle,
+        "peak_gflops": None if mhz is None else cores * mhz / 1e3 * per_cycle,
+    }
+
+
+def _flops() -> dict[str, int]:
+    from trirotor.fast import compile_model
+
+    plant, _, _ = measure.scenario("h2-spiral")
+    return compile_model(plant).flops
+
+
+def run_benchmarks(*, quick: bool = False, cache: Path | None = None) -> dict[str, Any]:
+    """Every case of the module doc, with ratios against the baselines measured in this run."""
+    import tempfile
+
+    budget = Budget(quick)
+    results: dict[str, Any] = {
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "python": platform.python_version(),
+            **peak_flops(),
+        },
+        "budget": "quick" if quick else "full",
+        "closed_loop": {},
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        results["compile"] = compile_times(cache or Path(tmp) / "kernels")
+    for name in measure.CLOSED_LOOP_SCENARIOS:
+        fast = fast_closed_loop(name, budget)
+        numpy_rk4 = measure.measure_numpy_rk4(name, duration=budget.duration, dt=budget.dt)
+        ivp = measure.measure_solve_ivp(
+            name, duration=budget.duration, target_error=fast["errors"]["error"]
+        )
+        jax_rk4 = measure.measure_reference_rk4(name, duration=budget.duration, dt=budget.dt)
+        chosen = ivp["chosen"]
+        results["closed_loop"][name] = {
+            "fast": fast,
+            "numpy_rk4": numpy_rk4,
+            "solve_ivp": ivp,
+            "jax_rk4": jax_rk4,
+            "speedup_vs_solve_ivp": None
+            if chosen is None
+            else chosen["wall_time"] / fast["wall_time"],
+            "speedup_vs_numpy_rk4": numpy_rk4["wall_time"] / fast["wall_time"],
+            "speedup_vs_jax_rk4": jax_rk4["wall_time"] / fast["wall_time"],
+        }
+    results["open_loop"] = {"fast": fast_open_loop(budget), "mujoco": mujoco_open_loop(budget)}
+    results["open_loop"]["speedup_vs_mujoco"] = (
+        results["open_loop"]["mujoco"]["time_per_step"]
+        / results["open_loop"]["fast"]["time_per_step"]
+    )
+    results["batch"] = fast_batch(budget)
+    flops = _flops()
+    per_step = 4 * flops["rhs"]
+    achieved = per_step / results["open_loop"]["fast"]["time_per_step"]
+    batch_rate = results["batch"]["state_steps_per_second"]
+    peak = results["machine"]["peak_gflops"]
+    results["flops"] = {
+        "generated": flops,
+        "open_loop_gflops": achieved / 1e9,
+        "batch_gflops_lower_bound": 4 * (flops["rhs"] + flops["position_terms"]) * batch_rate / 1e9,
+        "fraction_of_peak_open_loop": None if not peak else achieved / 1e9 / peak,
+    }
+    return results
+
+
+def to_markdown(r: dict[str, Any]) -> str:
+    """The benchmark table (the README quotes it)."""
+    m = r["machine"]
+    us = lambda s: f"{s * 1e6:.3g} us"  # noqa: E731
+    lines = [
+        f"Machine: {m['processor'] or m['platform']}, {m['cores']} cores"
+        + (f", {m['clock_ghz']:.2f} GHz" if m["clock_ghz"] else "")
+        + f", Python {m['python']}; budget: {r['budget']}.",
+        "",
+        "| case | implementation | time | per step | state error | ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, c in r["closed_loop"].items():
+        f = c["fast"]
+        case = f"{name}, {f['duration']:g} s closed loop"
+        lines.append(
+            f"| {case} | fast path (numba RK4, dt {f['dt']:g}) | {f['wall_time']:.3g} s | "
+            f"{us(f['time_per_step'])} | {f['errors']['error']:.1e} | 1 |"
+        )
+        ivp = c["solve_ivp"]["chosen"]
+        if ivp is not None:
+            lines.append(
+                f"| {case} | numpy + solve_ivp DOP853 (rtol {ivp['rtol']:g}, {ivp['nfev']} "
+                f"evaluations) | {ivp['wall_time']:.3g} s | | {ivp['errors']['error']:.1e} | "
+                f"{c['speedup_vs_solve_ivp']:.0f}x slower |"
+            )
+        for key, label in (("numpy_rk4", "numpy RK4 loop"), ("jax_rk4", "JAX/diffrax RK4")):
+            b = c[key]
+            lines.append(
+                f"| {case} | {label} | {b['wall_time']:.3g} s | {us(b['time_per_step'])} | "
+                f"{b['errors']['error']:.1e} | {c['speedup_vs_' + key]:.0f}x slower |"
+            )
+    o = r["open_loop"]
+    lines += [
+        f"| open loop, 1 s | fast path (numba RK4) | | {us(o['fast']['time_per_step'])} | "
+        f"{o['fast']['errors']['error']:.1e} | 1 |",
+        f"| open loop, 1 s | MuJoCo RK4 (forces per step; bare mj_step "
+        f"{us(o['mujoco']['bare_mj_step'])}) | | {us(o['mujoco']['time_per_step'])} | "
+        f"{o['mujoco']['errors']['error']:.1e} | {o['speedup_vs_mujoco']:.0f}x slower |",
+    ]
+    b, c, fl = r["batch"], r["compile"], r["flops"]
+    lines += [
+        "",
+        f"Batched closed loop (h2-spiral, {b['runs']} initial states x {b['steps_per_run']} RK4 "
+        f"steps, {b['cores']} cores): {b['state_steps_per_second'] / 1e6:.2f} million "
+        f"state-steps/s ({b['completed']} of {b['runs']} completed).",
+        f"Compile: first process {c['first_process']:.2f} s, second process (disk cache) "
+        f"{c['second_process']:.2f} s.",
+        f"Generated code: {fl['generated']['rhs']} flops per right-hand side, "
+        f"{fl['generated']['position_terms']} for the output-zeroing terms; open loop achieves "
+        f"{fl['open_loop_gflops']:.2f} GFLOP/s"
+        + (
+            f" = {fl['fraction_of_peak_open_loop']:.1%} of the estimated "
+            f"{r['machine']['peak_gflops']:.0f} GFLOP/s peak."
+            if fl["fraction_of_peak_open_loop"]
+            else "."
+        ),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_results(results: dict[str, Any], out: Path) -> list[Path]:
+    """bench.json and bench.md in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "bench.json", out / "bench.md"]
+    paths[0].write_text(json.dumps(results, indent=2, default=float) + "\n", encoding="utf-8")
+    paths[1].write_text(to_markdown(results), encoding="utf-8")
+    return paths

@@ -1,0 +1,29 @@
+"""A fast CPU simulation path: sympy-generated numba kernels behind ``simulate(backend="numba")``.
+
+- :func:`compile_model`: the kernel module of a rotor count and conventions, generated from the
+  Newton-Euler equations (:mod:`trirotor.fast.model`) with sympy, cached on disk
+  (``~/.cache/trirotor/kernels`` or ``$TRIROTOR_CACHE_DIR``) and compiled once by numba for every
+  airframe of that shape (the airframe is the run-time vector :func:`parameter_vector`).
+- :func:`lower`: a controller object as a kernel kind and a parameter vector.
+- :func:`simulate_numba` (what ``simulate(..., backend="numba")`` calls): RK4, Dormand-Prince 5(4)
+  or Tsit5, fixed or adaptive, with the reference simulator's events, batches in parallel.
+
+See docs/fast.md for the design and measured figures.
+"""
+
+from trirotor.fast.kernels import CompiledModel, cache_dir, compile_model
+from trirotor.fast.lowering import LoweredController, lower
+from trirotor.fast.parameters import parameter_names, parameter_vector
+from trirotor.fast.simulate import simulate_numba, warm_up
+
+__all__ = [
+    "CompiledModel",
+    "LoweredController",
+    "cache_dir",
+    "compile_model",
+    "lower",
+    "parameter_names",
+    "parameter_vector",
+    "simulate_numba",
+    "warm_up",
+]

@@ -1,0 +1,123 @@
+"""Sympy programs -> Python source of a numba kernel, with common subexpressions shared.
+
+A kernel reads scalars from its input arrays into locals, evaluates the program's intermediates
+and the ``sympy.cse`` replacements in dependency order and writes the outputs into preallocated
+arrays; it allocates nothing, so numba compiles it to straight-line machine code. The floating
+point operation count is ``sympy.count_ops`` summed over everything evaluated, after CSE.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+from trirotor.fast.model import Program
+
+__all__ = ["GeneratedKernel", "generate_kernel"]
+
+DECORATOR = '@njit(cache=True, error_model="numpy", _nrt=False)'
+
+
+class _Printer(PythonCodePrinter):
+    """Floats as literals, small integer powers as products."""
+
+    def _print_Rational(self, expr: sp.Rational) -> str:
+        return repr(float(expr))
+
+    def _print_Integer(self, expr: sp.Integer) -> str:
+        return repr(float(expr))
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return repr(float(expr))
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+        base, exp = expr.args
+        b = self.parenthesize(base, 1000)
+        if exp.is_Integer and 2 <= int(exp) <= 4:
+            return "(" + "*".join([b] * int(exp)) + ")"
+        if exp.is_Integer and -4 <= int(exp) <= -1:
+            return "(1.0/(" + "*".join([b] * -int(exp)) + "))"
+        if exp == sp.Rational(1, 2):
+            return f"math.sqrt({self._print(base)})"
+        if exp == -sp.Rational(1, 2):
+            return f"(1.0/math.sqrt({self._print(base)}))"
+        return f"math.pow({self._print(base)}, {self._print(sp.Float(exp))})"
+
+
+@dataclass(frozen=True)
+class GeneratedKernel:
+    """One generated function: its name, Python source and operation count after CSE."""
+
+    name: str
+    source: str
+    flops: int
+
+
+def _ordered(nodes: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:
+    """Topological order (stable) of ``symbol = expression`` nodes."""
+    defined = {s for s, _ in nodes}
+    done: set[sp.Symbol] = set()
+    out: list[tuple[sp.Symbol, sp.Expr]] = []
+    pending = list(nodes)
+    while pending:
+        rest = []
+        for s, e in pending:
+            if (e.free_symbols & defined) <= done:
+                out.append((s, e))
+                done.add(s)
+            else:
+                rest.append((s, e))
+        if len(rest) == len(pending):
+            raise ValueError(f"circular assignments: {[s for s, _ in rest]}")
+        pending = rest
+    return out
+
+
+def generate_kernel(
+    name: str,
+    inputs: Sequence[tuple[str, Sequence[sp.Symbol]]],
+    program: Program,
+    outputs: Sequence[tuple[str, Sequence[str]]],
+    doc: str,
+) -> GeneratedKernel:
+    """Source of ``def name(*inputs, *outputs)`` for numba.
+
+    Args:
+        inputs: (array argument, its element symbols) pairs; element i of the array is symbol i.
+        program: the intermediates and the outputs to write.
+        outputs: (array argument, index texts) pairs, consuming ``program.outputs`` in order,
+            e.g. ``("out", ["0", "1", ...])`` or ``("alpha", ["0, 0", "0, 1", ...])``.
+        doc: the function's docstring.
+    """
+    n_out = sum(len(indices) for _, indices in outputs)
+    if n_out != len(program.outputs):
+        raise ValueError(f"outputs: {n_out} indices for {len(program.outputs)} expressions")
+    # Drop intermediates no output needs, then share subexpressions across all of them.
+    needed = set().union(*(sp.sympify(o).free_symbols for o in program.outputs))
+    kept = []
+    for s, e in reversed(program.assignments):
+        if s in needed:
+            kept.append((s, e))
+            needed |= e.free_symbols
+    kept.reverse()
+    exprs = [e for _, e in kept] + [sp.sympify(o) for o in program.outputs]
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("w"), optimizations=None)
+    body = _ordered(list(replacements) + [(s, r) for (s, _), r in zip(kept, reduced, strict=False)])
+    finals = reduced[len(kept) :]
+    flops = sum(int(sp.count_ops(e)) for _, e in body) + sum(int(sp.count_ops(e)) for e in finals)
+    used = set().union(*(e.free_symbols for _, e in body), *(e.free_symbols for e in finals))
+    printer = _Printer({"standard": "python3", "fully_qualified_modules": True})
+    args = ", ".join([a for a, _ in inputs] + [a for a, _ in outputs])
+    lines = [DECORATOR, f"def {name}({args}):", f'    """{doc}"""']
+    for array, symbols in inputs:
+        lines += [f"    {s.name} = {array}[{i}]" for i, s in enumerate(symbols) if s in used]
+    lines += [f"    {s.name} = {printer.doprint(e)}" for s, e in body]
+    k = 0
+    for array, indices in outputs:
+        for index in indices:
+            lines.append(f"    {array}[{index}] = {printer.doprint(finals[k])}")
+            k += 1
+    return GeneratedKernel(name=name, source="\n".join(lines) + "\n", flops=flops)

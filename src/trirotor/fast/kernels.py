@@ -1,0 +1,220 @@
+"""Generate, cache on disk and import the numba kernel module of a vehicle model.
+
+A kernel module is the simulation template (:mod:`trirotor.fast.template`) followed by the
+sympy-generated ``rhs`` and ``position_terms`` of one rotor count and pair of conventions. It is
+written once to the kernel cache, ``~/.cache/trirotor/kernels`` or ``$TRIROTOR_CACHE_DIR``, under
+a name carrying a hash of everything that generates it (the generator's sources, the template,
+the kernels it calls, the sympy and numba versions), and imported from there; numba's
+``cache=True`` then keeps the machine code beside it (``__pycache__``), so a later process loads
+instead of compiling. An existing file is never rewritten: numba's cache is keyed on its stamp.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import importlib.metadata
+import importlib.util
+import json
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+import numba
+import numpy as np
+
+from trirotor.airframe import Airframe
+from trirotor.dynamics import Reaction, RotorcraftModel, RotorDrag
+from trirotor.fast import parameters
+from trirotor.fast.parameters import parameter_vector
+
+__all__ = ["CompiledModel", "cache_dir", "compile_model", "kernel_source"]
+
+GENERATOR_VERSION = 3
+_HERE = Path(__file__).parent
+# What generates a kernel module, names and imports it (numba's cache records the module's name)
+# or is compiled into it: a change to any of them is a new key.
+_SOURCES = (
+    "codegen", "controllers", "kernels", "linalg", "model", "parameters", "references", "tableaus",
+    "template",
+)  # fmt: skip
+
+
+def cache_dir() -> Path:
+    """The kernel cache: ``$TRIROTOR_CACHE_DIR`` if set, else ``~/.cache/trirotor/kernels``."""
+    env = os.environ.get("TRIROTOR_CACHE_DIR")
+    return Path(env) if env else Path.home() / ".cache" / "trirotor" / "kernels"
+
+
+def _read(name: str) -> str:
+    return (_HERE / f"{name}.py").read_text(encoding="utf-8")
+
+
+def _key(n_rotors: int, reaction: str, rotor_drag: str) -> str:
+    inputs = {
+        "generator": GENERATOR_VERSION,
+        "n_rotors": n_rotors,
+        "reaction": reaction,
+        "rotor_drag": rotor_drag,
+        "numba": numba.__version__,
+        "numpy": np.__version__,
+        "sympy": importlib.metadata.version("sympy"),  # not imported: a cached module needs none
+        "sources": {name: _read(name) for name in _SOURCES},
+    }
+    text = json.dumps(inputs, sort_keys=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
+
+
+def kernel_source(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> tuple[str, dict]:
+    """(source of the kernel module, floating point operation counts of its kernels)."""
+    from trirotor.fast.codegen import generate_kernel  # sympy: only to generate
+    from trirotor.fast.model import symbolic_model
+
+    m = symbolic_model(n_rotors, reaction, rotor_drag)
+    n = n_rotors
+    rhs = generate_kernel(
+        "rhs",
+        [("x", m.state), ("u", m.inputs), ("p", m.parameters)],
+        m.rhs,
+        [("out", [str(i) for i in range(13 + n)])],
+        f"out = F(x, u; p): quaternion-form state equations, {n} rotors, reaction={reaction!r}, "
+        f"rotor_drag={rotor_drag!r} (paper Eq. 19-22).",
+    )
+    terms = generate_kernel(
+        "position_terms",
+        [("x", m.state), ("p", m.parameters)],
+        m.position_terms,
+        [
+            ("acc", ["0", "1", "2"]),
+            ("beta0", ["0", "1", "2"]),
+            ("alpha", [f"{i}, {j}" for i in range(3) for j in range(n)]),
+        ],
+        "Position output: acc = xi_ddot(x), beta0 = L_f xi_ddot, alpha = L_g xi_ddot, so "
+        "y''' = beta0 - r''' + alpha u (paper Eq. 35-36).",
+    )
+    flops = {"rhs": rhs.flops, "position_terms": terms.flops}
+    names = parameters.parameter_names(n)
+    header = (
+        "\n\n# ---------------------------------------------------------------- generated model\n"
+        f"N_ROTORS = {n}\nREACTION = {reaction!r}\nROTOR_DRAG = {rotor_drag!r}\n"
+        f"PARAMETER_NAMES = {names!r}\nFLOPS = {flops!r}\n\n\n"
+    )
+    source = _read("template") + header + rhs.source + "\n\n" + terms.source
+    return source, flops
+
+
+def _write_once(path: Path, text: str) -> None:
+    """Create ``path`` with ``text`` unless it exists (atomic; a concurrent writer wins)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        with contextlib.suppress(FileExistsError):  # an existing file is never replaced
+            os.link(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """The kernel module of one rotor count and pair of conventions.
+
+    Attributes:
+        n_rotors, reaction, rotor_drag: what it was generated for.
+        path: the generated source in the kernel cache.
+        module: the imported module (``rhs``, ``position_terms``, ``simulate_batch``, ...).
+        generated: True if this process wrote the source (False: it was in the cache).
+    """
+
+    n_rotors: int
+    reaction: Reaction
+    rotor_drag: RotorDrag
+    path: Path
+    module: ModuleType
+    generated: bool
+
+    @property
+    def rhs(self):
+        """The numba kernel ``rhs(x, u, p, out)``: out = F(x, u; p)."""
+        return self.module.rhs
+
+    @property
+    def flops(self) -> dict[str, int]:
+        """Floating point operations of the generated kernels (sympy count_ops after CSE)."""
+        return dict(self.module.FLOPS)
+
+    def parameters(self, airframe: Airframe) -> np.ndarray:
+        """The parameter vector p of ``airframe``."""
+        if airframe.n_rotors != self.n_rotors:
+            raise ValueError(
+                f"airframe: {airframe.n_rotors} rotors, the kernels are for {self.n_rotors}"
+            )
+        return parameter_vector(airframe)
+
+    def F(self, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """x_dot = F(x, u; p) (a convenience wrapper of :attr:`rhs`)."""
+        out = np.empty(13 + self.n_rotors)
+        self.rhs(np.asarray(x, dtype=np.float64), np.asarray(u, dtype=np.float64), p, out)
+        return out
+
+
+def _import(path: Path, name: str) -> ModuleType:
+    """Import the kernel module at ``path`` as ``name``.
+
+    numba's cache records the module's name and imports it when it loads the machine code, so
+    the name depends on the key only (the cache folder may move). The same kernels from a second
+    folder in one process are a second module object, which takes over the name.
+    """
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot import the kernel module {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+@functools.cache
+def _compile(
+    n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, folder: str
+) -> CompiledModel:
+    key = _key(n_rotors, reaction, rotor_drag)
+    name = f"trirotor_kernels_n{n_rotors}_{reaction}_{rotor_drag}_{key}"
+    path = Path(folder) / f"{name}.py"
+    generated = not path.exists()
+    if generated:
+        source, _ = kernel_source(n_rotors, reaction, rotor_drag)
+        _write_once(path, source)
+    return CompiledModel(n_rotors, reaction, rotor_drag, path, _import(path, name), generated)
+
+
+def compile_model(
+    model: RotorcraftModel | int,
+    reaction: Reaction = "physical",
+    rotor_drag: RotorDrag = "absolute",
+) -> CompiledModel:
+    """The kernel module for ``model`` (or a rotor count and conventions), generated on first use.
+
+    numba compiles each kernel on its first call, or loads it from its disk cache; see
+    :func:`warm_up` in :mod:`trirotor.fast.simulate` to do that ahead of time.
+    """
+    if isinstance(model, RotorcraftModel):
+        n, reaction, rotor_drag = model.n_inputs, model.reaction, model.rotor_drag
+    else:
+        n = int(model)
+    if reaction not in ("physical", "paper"):
+        raise ValueError(f"reaction: must be 'physical' or 'paper', got {reaction!r}")
+    if rotor_drag not in ("absolute", "relative"):
+        raise ValueError(f"rotor_drag: must be 'absolute' or 'relative', got {rotor_drag!r}")
+    if n < 1:
+        raise ValueError(f"n_rotors: must be >= 1, got {n}")
+    return _compile(n, reaction, rotor_drag, str(cache_dir().resolve()))

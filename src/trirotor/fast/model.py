@@ -1,0 +1,235 @@
+"""The quaternion-form state equations as a staged sympy program, for code generation.
+
+Same Newton-Euler physics as :class:`trirotor.dynamics.QuaternionModel` (paper Eq. 10-14 in
+Newton-Euler form, Eq. 19-22 for the state, Eq. 20 for the norm-restoring quaternion term), with
+every airframe number a symbol of the parameter vector p (:mod:`trirotor.fast.parameters`).
+With A = [a_1 ... a_n], s = Omega + A^T omega, F_i = k_i h_i Omega_i |Omega_i| (Eq. 4):
+
+    xi_ddot    = R(e) A F / m - g e_z
+    J_r w_dot  = sum_i (r_i x a_i) F_i - D_r w - w x (J_r w + A J_p s) [+ A d] - c A tau
+    Omega_dot  = (tau - d) / J_p - A^T w_dot
+    e_dot      = E(e) w / 2 - (e^T e - 1) e
+
+with d = D_p s (absolute rotor drag, Eq. 13) or D_p Omega (relative, Eq. 1; then + A d), c = 1
+(physical reaction) or 2 (paper Eq. 2).
+
+The equations are kept as a *program*: named intermediate quantities (thrusts, spin rates,
+angular momentum, R, ...) in order, then the outputs in terms of them. That keeps the structure
+sympy would otherwise multiply out, so the generated code costs what hand-written code would.
+The output-zeroing terms of the position output h = xi - r(t) (paper Eq. 31-36) are Lie
+derivatives of that program, taken in forward mode through the intermediates:
+y'' = xi_ddot(x) - r'', y''' = L_f xi_ddot + (L_g xi_ddot) tau - r''' = beta_0 + alpha tau - r'''.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import sympy as sp
+
+from trirotor.dynamics import Reaction, RotorDrag
+from trirotor.fast.parameters import ROTOR_FIELDS, SCALAR_FIELDS
+
+__all__ = ["Program", "SymbolicModel", "lie_derivative", "symbolic_model"]
+
+Assignment = tuple[sp.Symbol, sp.Expr]
+
+
+@dataclass(frozen=True)
+class Program:
+    """Assignments ``symbol = expression`` in evaluation order, then output expressions."""
+
+    assignments: tuple[Assignment, ...]
+    outputs: tuple[sp.Expr, ...]
+
+    def flattened(self) -> list[sp.Expr]:
+        """The outputs with every intermediate substituted (for checks, not for code)."""
+        values: dict[sp.Symbol, sp.Expr] = {}
+        for s, e in self.assignments:
+            values[s] = e.xreplace(values)
+        return [o.xreplace(values) for o in self.outputs]
+
+
+class _Builder:
+    """Collects assignments; ``let`` names an expression and returns its symbol."""
+
+    def __init__(self, prefix: str):
+        self.prefix = prefix
+        self.assignments: list[Assignment] = []
+
+    def let(self, name: str, expr: sp.Expr) -> sp.Expr:
+        expr = sp.sympify(expr)
+        if expr.is_Atom:
+            return expr
+        s = sp.Symbol(f"{self.prefix}{name}", real=True)
+        self.assignments.append((s, expr))
+        return s
+
+    def let_vector(self, name: str, exprs: Sequence[sp.Expr]) -> sp.Matrix:
+        return sp.Matrix([self.let(f"{name}{i}", e) for i, e in enumerate(exprs)])
+
+
+def lie_derivative(
+    program: Program,
+    tangent: Mapping[sp.Symbol, sp.Expr],
+    prefix: str,
+) -> Program:
+    """Forward-mode derivative of ``program`` along ``tangent`` (base symbol -> its rate).
+
+    The result's assignments are the program's followed by one rate per intermediate that
+    depends on the tangent's symbols; its outputs are the rates of the program's outputs.
+    d|O|/dO = sign(O) is written |O| / O, which cancels in O |O| (the thrust, Eq. 4).
+    """
+    rates: dict[sp.Symbol, sp.Expr] = {s: sp.sympify(v) for s, v in tangent.items() if v != 0}
+    builder = _Builder(prefix)
+
+    def rate(expr: sp.Expr) -> sp.Expr:
+        terms = [sp.diff(expr, a) * rates[a] for a in expr.free_symbols if a in rates]
+        total = sp.Add(*terms)
+        signs = {sg: sp.Abs(sg.args[0]) / sg.args[0] for sg in total.atoms(sp.sign)}
+        return total.xreplace(signs) if signs else total
+
+    for s, e in program.assignments:
+        r = rate(e)
+        if r != 0:
+            rates[s] = builder.let(s.name, r)
+    return Program(
+        assignments=program.assignments + tuple(builder.assignments),
+        outputs=tuple(rate(o) for o in program.outputs),
+    )
+
+
+@dataclass(frozen=True)
+class SymbolicModel:
+    """F(x, u; p) and the position-output terms as sympy programs.
+
+    Attributes:
+        state: the 13 + n state symbols [xi, xi_dot, e, omega_r, Omega].
+        inputs: the n motor-torque symbols.
+        parameters: the symbols of p (order of :func:`~trirotor.fast.parameters.parameter_names`).
+        rhs: program of x_dot = F(x, u; p), 13 + n outputs.
+        position_terms: program, no inputs, with outputs [xi_ddot(x) (3), beta_0 = L_f xi_ddot
+            (3), alpha = L_g xi_ddot (3 x n, row major)]; y''' = beta_0 - r''' + alpha u (Eq. 35).
+    """
+
+    n_rotors: int
+    reaction: Reaction
+    rotor_drag: RotorDrag
+    state: tuple[sp.Symbol, ...]
+    inputs: tuple[sp.Symbol, ...]
+    parameters: tuple[sp.Symbol, ...]
+    rhs: Program
+    position_terms: Program
+
+
+def _sym_matrix(sym: Mapping[str, sp.Symbol], name: str) -> sp.Matrix:
+    s = {k: sym[f"{name}_{k}"] for k in ("xx", "yy", "zz", "xy", "xz", "yz")}
+    return sp.Matrix(
+        [[s["xx"], s["xy"], s["xz"]], [s["xy"], s["yy"], s["yz"]], [s["xz"], s["yz"], s["zz"]]]
+    )
+
+
+def _skew(v: sp.Matrix) -> sp.Matrix:
+    return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def _equations(
+    b: _Builder,
+    sym: Mapping[str, sp.Symbol],
+    x: Sequence[sp.Symbol],
+    tau: sp.Matrix,
+    n: int,
+    reaction: Reaction,
+    rotor_drag: RotorDrag,
+) -> tuple[list[sp.Expr], list[sp.Expr]]:
+    """(x_dot, xi_ddot) as expressions over the builder's intermediates."""
+    xi_dot = sp.Matrix(x[3:6])
+    e = sp.Matrix(x[6:10])
+    w = sp.Matrix(x[10:13])
+    Omega = sp.Matrix(x[13:])
+
+    def rotor(field: str, i: int) -> sp.Symbol:
+        return sym[f"{field}_{i + 1}"]
+
+    A = sp.Matrix([[rotor(c, i) for i in range(n)] for c in ("ax", "ay", "az")])  # 3 x n
+    arms = sp.Matrix([[rotor(c, i) for i in range(n)] for c in ("mx", "my", "mz")])
+    J, Jinv, Dr = _sym_matrix(sym, "J"), _sym_matrix(sym, "Jinv"), _sym_matrix(sym, "Dr")
+    Jp = sp.Matrix([rotor("Jp", i) for i in range(n)])
+    inv_Jp = sp.Matrix([rotor("inv_Jp", i) for i in range(n)])
+    Dp = sp.Matrix([rotor("Dp", i) for i in range(n)])
+
+    s = b.let_vector("s", Omega + A.T * w)  # absolute spin rates
+    F = b.let_vector("F", [rotor("kh", i) * Omega[i] * sp.Abs(Omega[i]) for i in range(n)])
+    H = b.let_vector("H", J * w + A * Jp.multiply_elementwise(s))
+    if rotor_drag == "absolute":
+        d = b.let_vector("d", Dp.multiply_elementwise(s))
+        moment = arms * F - Dr * w - w.cross(H)
+    else:
+        d = b.let_vector("d", Dp.multiply_elementwise(Omega))
+        moment = arms * F - Dr * w - w.cross(H) + A * d
+    c = 2 if reaction == "paper" else 1
+    w_dot = b.let_vector("wd", Jinv * b.let_vector("M", moment - c * A * tau))
+    Omega_dot = (tau - d).multiply_elementwise(inv_Jp) - A.T * w_dot
+    # Eq. 19 in the homogeneous form of rotation_matrix_from_quaternion (orthogonal for e != 0)
+    V = _skew(e[1:, 0])
+    n2 = b.let("n2", (e.T * e)[0])
+    R = sp.Matrix(3, 3, list(b.let_vector("R", sp.eye(3) + 2 * (e[0] * V + V * V) / n2)))
+    AF = b.let_vector("AF", A * F)
+    acceleration = R * AF * sym["inv_m"] - sp.Matrix([0, 0, sym["g"]])
+    E = sp.Matrix(
+        [[-e[1], -e[2], -e[3]], [e[0], -e[3], e[2]], [e[3], e[0], -e[1]], [-e[2], e[1], e[0]]]
+    )
+    e_dot = E * w / 2 - (n2 - 1) * e  # Eq. 20
+    rhs = [*xi_dot, *acceleration, *e_dot, *w_dot, *Omega_dot]
+    return rhs, list(acceleration)
+
+
+@functools.cache
+def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> SymbolicModel:
+    """Derive F(x, u; p) and the position-output terms for ``n_rotors`` rotors."""
+    if n_rotors < 1:
+        raise ValueError(f"n_rotors: must be >= 1, got {n_rotors}")
+    if reaction not in ("physical", "paper"):
+        raise ValueError(f"reaction: must be 'physical' or 'paper', got {reaction!r}")
+    if rotor_drag not in ("absolute", "relative"):
+        raise ValueError(f"rotor_drag: must be 'absolute' or 'relative', got {rotor_drag!r}")
+    n = n_rotors
+    names = list(SCALAR_FIELDS) + [f"{f}_{i + 1}" for i in range(n) for f in ROTOR_FIELDS]
+    params = tuple(sp.Symbol(f"p_{name}", real=True) for name in names)
+    sym = dict(zip(names, params, strict=True))
+    state = tuple(sp.symbols(f"x_0:{13 + n}", real=True))
+    tau = sp.Matrix(sp.symbols(f"u_0:{n}", real=True))
+
+    b = _Builder("z_")
+    rhs, _ = _equations(b, sym, state, tau, n, reaction, rotor_drag)
+    rhs_program = Program(tuple(b.assignments), tuple(rhs))
+
+    # Drift f(x) = F(x, 0) and input columns g_k = dF/du_k, then L_f and L_g of xi_ddot.
+    b0 = _Builder("y_")
+    drift, acceleration = _equations(b0, sym, state, sp.zeros(n, 1), n, reaction, rotor_drag)
+    base = Program(tuple(b0.assignments), tuple(acceleration))
+    along_f = lie_derivative(base, dict(zip(state, drift, strict=True)), "f_")
+    alpha_columns = []
+    for k in range(n):
+        g_k = lie_derivative(rhs_program, {tau[k]: 1}, f"g{k}_").flattened()
+        column = lie_derivative(base, dict(zip(state, g_k, strict=True)), f"a{k}_")
+        alpha_columns.append(column)
+    # One program: the drift's intermediates once, then each derivative's own rates.
+    assignments = list(along_f.assignments)
+    seen = {s for s, _ in assignments}
+    for column in alpha_columns:
+        assignments += [(s, e) for s, e in column.assignments if s not in seen]
+    alpha = [alpha_columns[k].outputs[i] for i in range(3) for k in range(n)]
+    position_terms = Program(tuple(assignments), (*base.outputs, *along_f.outputs, *alpha))
+    return SymbolicModel(
+        n_rotors=n,
+        reaction=reaction,
+        rotor_drag=rotor_drag,
+        state=state,
+        inputs=tuple(tau),
+        parameters=params,
+        rhs=rhs_program,
+        position_terms=position_terms,
+    )

@@ -1,0 +1,227 @@
+"""The numba backend of :func:`trirotor.simulate.simulate`: runs and their Trajectory objects.
+
+Each run is integrated by the generated kernel module of the plant (:mod:`trirotor.fast.
+kernels`), a batch in parallel over the CPU cores (numba ``prange``), with the reference
+simulator's options, events and stopping rules; the results become the same
+:class:`~trirotor.trajectory.Trajectory` objects, status and message included.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from trirotor.dynamics import QuaternionModel
+from trirotor.fast.kernels import CompiledModel, compile_model
+from trirotor.fast.lowering import LoweredController, lower
+from trirotor.fast.parameters import parameter_vector
+from trirotor.fast.tableaus import METHODS
+from trirotor.trajectory import Trajectory
+
+__all__ = ["STATUSES", "run_batch", "simulate_numba", "warm_up"]
+
+STATUSES = ("completed", "alpha_singular", "non_finite", "divergence", "max_steps")
+"""Trajectory.status by the kernels' status code."""
+
+
+def _clip_floor(t1: float) -> float:
+    """t1 less 100 ulp: diffrax rounds a step ending above it to t1."""
+    c = t1
+    for _ in range(100):
+        c = float(np.nextafter(c, -math.inf))
+    return c
+
+
+def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
+    if opts.solver not in METHODS:
+        raise ValueError(
+            f"solver: {opts.solver!r} is not available with backend='numba'; use one of "
+            f"{sorted(METHODS)}"
+        )
+    method = METHODS[opts.solver]
+    adaptive = opts.dt is None
+    dt = 0.0 if adaptive else float(opts.dt)
+    # diffrax's ConstantStepSize: N = ceil((t1 - t0) / nextafter(dt)) steps
+    n_fixed = 0 if adaptive else int(np.ceil((t1 - t0) / np.nextafter(dt, math.inf)))
+    settings = np.array(
+        [
+            t0, t1, dt, _clip_floor(t1), opts.rtol, opts.atol, n_fixed, opts.max_steps,
+            1.0 if adaptive else 0.0, method.order,
+        ],
+        dtype=np.float64,
+    )  # fmt: skip
+    return method, settings
+
+
+def run_batch(
+    kernels: CompiledModel,
+    lowered: LoweredController,
+    x0s: np.ndarray,
+    ps: np.ndarray,
+    cps: np.ndarray,
+    limits: np.ndarray,
+    ts: np.ndarray,
+    opts: Any,
+    t0: float,
+    t1: float,
+) -> dict[str, np.ndarray]:
+    """Integrate the runs; the raw kernel outputs (saved t, x, u, r, status, count, stats)."""
+    method, settings = _settings(opts, t0, t1)
+    N, m = x0s.shape
+    n = m - 13
+    slots = len(ts) + 1
+    out = {
+        "t": np.empty((N, slots)),
+        "x": np.empty((N, slots, m)),
+        "u": np.zeros((N, slots, n)),
+        "r": np.zeros((N, slots, 3)),
+        "status": np.zeros(N, dtype=np.int64),
+        "count": np.zeros(N, dtype=np.int64),
+        "stats": np.zeros((N, 3), dtype=np.int64),
+    }
+    x0s = np.ascontiguousarray(x0s, dtype=np.float64)
+    ps = np.ascontiguousarray(ps, dtype=np.float64)
+    cps = np.ascontiguousarray(cps, dtype=np.float64)
+    limits = np.ascontiguousarray(limits, dtype=np.float64)
+    kind = int(lowered.kind)
+    method_args = (
+        np.ascontiguousarray(ts, dtype=np.float64),
+        int(method.code),
+        method.a,
+        method.b,
+        method.b_error,
+        method.c,
+        bool(method.fsal),
+        settings,
+    )
+    if N == 1:  # no thread pool: the serial kernel alone (compiled without parfors)
+        out["status"][0], out["count"][0] = kernels.module.simulate_one(
+            x0s[0], ps[0], kind, cps[0], *method_args, limits[0],
+            out["t"][0], out["x"][0], out["u"][0], out["r"][0], out["stats"][0],
+        )  # fmt: skip
+    else:
+        kernels.module.simulate_batch(
+            x0s, ps, kind, cps, *method_args, limits,
+            out["t"], out["x"], out["u"], out["r"], out["status"], out["count"], out["stats"],
+        )  # fmt: skip
+    return out
+
+
+def _check(plant: QuaternionModel, lowered: LoweredController) -> None:
+    n = plant.n_inputs
+    if lowered.n_inputs is not None and lowered.n_inputs != n:
+        raise ValueError(f"controller: gives {lowered.n_inputs} torques, the plant has {n} rotors")
+    key = (n, plant.reaction, plant.rotor_drag)
+    if lowered.model is not None and tuple(lowered.model) != key:
+        raise ValueError(
+            f"controller: its model (rotors, reaction, rotor_drag) = {lowered.model} differs "
+            f"from the plant's {key}; the numba backend runs both in one kernel module"
+        )
+
+
+def simulate_numba(
+    plants: Sequence[QuaternionModel],
+    controllers: Sequence[Any],
+    x0s: np.ndarray,
+    t0: float,
+    t1: float,
+    ts: np.ndarray,
+    opts: Any,
+    floors: Sequence[float],
+    ceilings: Sequence[float],
+    record: dict[str, Any],
+) -> list[Trajectory]:
+    """Run i simulates plants[i] under controllers[i] from x0s[i]; all share one kernel module
+    and one controller kind. floors/ceilings: the rotor-speed event limits of each run."""
+    from trirotor.simulate import _message  # the reference simulator's wording
+
+    plant = plants[0]
+    kernels = compile_model(plant)
+    key = (plant.n_inputs, plant.reaction, plant.rotor_drag)
+    if any((p.n_inputs, p.reaction, p.rotor_drag) != key for p in plants):
+        raise ValueError("models: every run must have the same rotor count and conventions")
+    cache: dict[int, LoweredController] = {}
+    lowered = []
+    for c in controllers:
+        if id(c) not in cache:
+            cache[id(c)] = lower(c)
+            _check(plant, cache[id(c)])
+        lowered.append(cache[id(c)])
+    if any(
+        lc.kind != lowered[0].kind or lc.params.shape != lowered[0].params.shape for lc in lowered
+    ):
+        raise ValueError("controllers: every run must have the same controller kind")
+    vectors: dict[int, np.ndarray] = {}
+    for p in plants:
+        if id(p) not in vectors:
+            vectors[id(p)] = parameter_vector(p.airframe)
+    ps = np.stack([vectors[id(p)] for p in plants])
+    cps = np.stack([lc.params for lc in lowered])
+    limits = np.array(
+        [[f, c, opts.max_position, opts.max_body_rate, opts.alpha_rcond] for f, c in zip(
+            floors, ceilings, strict=True)], dtype=np.float64
+    )  # fmt: skip
+    out = run_batch(kernels, lowered[0], x0s, ps, cps, limits, ts, opts, t0, t1)
+    record = {**record, "backend": "numba"}
+    trajectories = []
+    for i in range(len(x0s)):
+        count = int(out["count"][i])
+        if count == 0:
+            raise ValueError(f"run {i}: no finite state was saved")
+        t = out["t"][i, :count].copy()
+        x = out["x"][i, :count].copy()
+        u = out["u"][i, :count].copy()
+        if lowered[i].has_reference:
+            reference = out["r"][i, :count].copy()
+            output = x[:, 0:3] - reference
+        else:
+            reference = output = np.zeros((count, 0))
+        status = STATUSES[int(out["status"][i])]
+        trajectories.append(
+            Trajectory(
+                t=t,
+                x=x,
+                u=u,
+                output=output,
+                reference=reference,
+                status=status,
+                message=_message(status, float(t[-1]), x[-1], floors[i]),
+                settings=record,
+            )
+        )
+    return trajectories
+
+
+def warm_up(plant: QuaternionModel) -> CompiledModel:
+    """Compile (or load from the disk cache) the kernels ``plant`` runs with, every controller
+    kind and method included (one machine-code function serves them all); returns them."""
+    from trirotor.simulate import SimulationOptions
+
+    kernels = compile_model(plant)
+    lowered = lower(None)
+    n = plant.n_inputs
+    x0 = np.zeros((1, 13 + n))
+    x0[0, 6] = 1.0
+    x0[0, 13:] = 1.0
+    p = parameter_vector(plant.airframe)[None]
+    limits = np.array([[0.0, math.inf, math.inf, math.inf, -math.inf]])
+    opts = SimulationOptions(solver="rk4", dt=1e-3)
+    for runs in (1, 2):  # the serial kernel and the parallel batch kernel
+        x0s, ps, cps = (np.repeat(a, runs, axis=0) for a in (x0, p, lowered.params[None]))
+        run_batch(
+            kernels,
+            lowered,
+            x0s,
+            ps,
+            cps,
+            np.repeat(limits, runs, axis=0),
+            np.zeros(1),
+            opts,
+            0.0,
+            1e-3,
+        )
+    kernels.rhs(x0[0], np.zeros(n), p[0], np.empty(13 + n))
+    return kernels

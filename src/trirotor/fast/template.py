@@ -1,0 +1,430 @@
+"""Closed-loop simulation kernels of one vehicle model (rotor count and conventions).
+
+This file is the template of every generated kernel module: :mod:`trirotor.fast.kernels`
+writes its source, then the model's generated ``rhs(x, u, p, out)`` and
+``position_terms(x, p, acc, beta0, alpha)`` (:mod:`trirotor.fast.model`), into one file in the
+kernel cache and imports that. Everything here calls those two by name, as module globals, so
+numba compiles the whole closed loop into straight machine code and ``cache=True`` keeps it on
+disk for the next process. On its own this module only defines functions; calling one outside
+a generated module fails on the missing names.
+
+Semantics follow :func:`trirotor.simulate.simulate` (diffrax): steps of a fixed size
+(t0 + (t1 - t0) k / N, as diffrax's ``ConstantStepSize``) or adaptive ones (its I-controller
+and first step), saving at requested times by the method's interpolant, the events
+checked at the end of every accepted step and at t0, and the state at the stop saved last.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from trirotor.fast.controllers import (
+    NONE,
+    OUTPUT_ZEROING,
+    RELAXED_HOVER,
+    layout,
+    output_zeroing_v,
+    relaxed_hover_u,
+    stabilized_v,
+)
+from trirotor.fast.linalg import rcond3, solve3
+from trirotor.fast.references import REFERENCE_SIZE, reference_derivatives
+from trirotor.fast.tableaus import interpolate
+
+# Status codes of a run (the reference simulator's Trajectory.status).
+COMPLETED, ALPHA_SINGULAR, NON_FINITE, DIVERGENCE, MAX_STEPS = 0, 1, 2, 3, 4
+
+# settings vector of a run
+T0, T1, DT, CLIP, RTOL, ATOL, N_FIXED, MAX_STEP_COUNT, ADAPTIVE, ERROR_ORDER = range(10)
+# limits vector of a run
+FLOOR, CEILING, MAX_POSITION, MAX_BODY_RATE, ALPHA_RCOND = range(5)
+
+
+@njit(cache=True, error_model="numpy")
+def workspace(n_rotors: int) -> tuple:
+    """Scratch arrays of the control laws: (refd, alpha, acc, beta0, v, r, memo).
+
+    memo remembers the last evaluation: memo[0] the time of the reference in refd (NaN: none),
+    memo[1] = 1 if acc, beta0 and alpha hold the position terms of the state memo[2:]. RK4
+    evaluates the reference twice per time (stages 2 and 3, and a step's last stage and the
+    next one's first) and the event check's position terms are the next first stage's.
+    """
+    memo = np.zeros(15 + n_rotors)
+    memo[0] = math.nan
+    return (
+        np.zeros((12, 3)),
+        np.zeros((3, n_rotors)),
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros(11 + n_rotors),
+        memo,
+    )
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _terms(kind: int, x: np.ndarray, cp: np.ndarray, ws: tuple) -> None:
+    """acc, beta0, alpha of the position output at x (unless memo holds them for x)."""
+    alpha, acc, beta0, memo = ws[1], ws[2], ws[3], ws[6]
+    m = x.shape[0]
+    same = memo[1] == 1.0
+    for j in range(m):
+        same = same and memo[2 + j] == x[j]
+    if same:
+        return
+    n = m - 13
+    n_params = cp.shape[0] - layout(kind, n, 0)[7]
+    position_terms(x, cp[layout(kind, n, n_params)[6] :], acc, beta0, alpha)  # noqa: F821
+    for j in range(m):
+        memo[2 + j] = x[j]
+    memo[1] = 1.0
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def control(kind: int, t: float, x: np.ndarray, cp: np.ndarray, u: np.ndarray, ws: tuple) -> None:
+    """u = the lowered controller ``kind`` with parameters cp at (t, x)."""
+    refd, alpha, acc, beta0, v, r, memo = ws
+    n = u.shape[0]
+    if kind == NONE:
+        for i in range(n):
+            u[i] = 0.0
+        return
+    if t != memo[0]:  # also when memo[0] is NaN
+        reference_derivatives(t, cp[:REFERENCE_SIZE], refd)
+        memo[0] = t
+    if kind == RELAXED_HOVER:
+        relaxed_hover_u(x, cp, refd, r, u)
+        return
+    _terms(kind, x, cp, ws)
+    if kind == OUTPUT_ZEROING:
+        output_zeroing_v(x, acc, cp, refd, v)
+    else:
+        stabilized_v(x, cp, refd, r, v)
+    for i in range(3):  # alpha u = v - beta,  beta = beta_0 - r'''  (paper Eq. 34-35)
+        v[i] = v[i] - (beta0[i] - refd[3, i])
+    solve3(alpha, v, u)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def field(
+    kind: int,
+    t: float,
+    x: np.ndarray,
+    p: np.ndarray,
+    cp: np.ndarray,
+    u: np.ndarray,
+    ws: tuple,
+    out: np.ndarray,
+) -> None:
+    """out = F(x, u(t, x); p), the closed-loop vector field."""
+    control(kind, t, x, cp, u, ws)
+    rhs(x, u, p, out)  # noqa: F821  (generated, see module doc)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _rank_lost(alpha: np.ndarray, threshold: float) -> bool:
+    """rcond(alpha) < threshold; rcond >= 2 |det| / |alpha|_F^3 settles most cases cheaply."""
+    frobenius2 = 0.0
+    for i in range(3):
+        for j in range(3):
+            frobenius2 += alpha[i, j] * alpha[i, j]
+    a = alpha
+    det = (
+        a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
+        - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
+        + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])
+    )
+    # sigma_1 sigma_2 <= |A|_F^2 / 2 and sigma_1 <= |A|_F: the bound, less rounding, suffices
+    if 2.0 * abs(det) > (1.0 + 1e-9) * threshold * frobenius2 * math.sqrt(frobenius2):
+        return False
+    return rcond3(alpha) < threshold
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def event(kind: int, x: np.ndarray, cp: np.ndarray, limits: np.ndarray, ws: tuple) -> int:
+    """The event that stops the run at x, or COMPLETED if none (simulate.py's events).
+
+    NaN fails every comparison, as in JAX; of several events the first in diffrax's order
+    (alpha_singular, divergence, non_finite: its sorted dict keys) is reported.
+    """
+    alpha = ws[1]
+    m = x.shape[0]
+    low = math.inf
+    high = 0.0
+    nan_rotor = False
+    for i in range(13, m):
+        a = abs(x[i])
+        if math.isnan(a):
+            nan_rotor = True
+        low = min(low, a)
+        high = max(high, a)
+    singular = (not nan_rotor) and low < limits[FLOOR]
+    if kind == OUTPUT_ZEROING and not singular:
+        _terms(kind, x, cp, ws)
+        singular = _rank_lost(alpha, limits[ALPHA_RCOND])
+    if singular:
+        return ALPHA_SINGULAR
+    position = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+    rate = math.sqrt(x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
+    if (
+        position > limits[MAX_POSITION]
+        or rate > limits[MAX_BODY_RATE]
+        or ((not nan_rotor) and high > limits[CEILING])
+    ):
+        return DIVERGENCE
+    for i in range(m):
+        if not math.isfinite(x[i]):
+            return NON_FINITE
+    return COMPLETED
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _combine(
+    w: np.ndarray, count: int, k: np.ndarray, y: np.ndarray, acc: np.ndarray, out: np.ndarray
+) -> None:
+    """acc = sum_q w[q] k[q] over q < count (zero weights skipped), out = y + acc."""
+    m = y.shape[0]
+    for j in range(m):
+        acc[j] = 0.0
+    for q in range(count):
+        wq = w[q]
+        if wq != 0.0:
+            for j in range(m):
+                acc[j] += wq * k[q, j]
+    for j in range(m):
+        out[j] = y[j] + acc[j]
+
+
+@njit(cache=True, error_model="numpy")
+def integrate(
+    x0: np.ndarray,
+    p: np.ndarray,
+    kind: int,
+    cp: np.ndarray,
+    ts: np.ndarray,
+    code: int,
+    a: np.ndarray,
+    b: np.ndarray,
+    e: np.ndarray,
+    c: np.ndarray,
+    fsal: bool,
+    settings: np.ndarray,
+    limits: np.ndarray,
+    out_t: np.ndarray,
+    out_x: np.ndarray,
+    stats: np.ndarray,
+) -> int:
+    """Integrate one run; the saves go to out_t/out_x (unsaved slots stay inf), the final state
+    to the last slot. Returns the status code; stats = (steps, accepted, rejected)."""
+    m = x0.shape[0]
+    n = m - 13
+    n_save = ts.shape[0]
+    stages = b.shape[0]
+    t0, t1 = settings[T0], settings[T1]
+    adaptive = settings[ADAPTIVE] != 0.0
+    rtol, atol = settings[RTOL], settings[ATOL]
+    max_steps = int(settings[MAX_STEP_COUNT])
+    n_fixed = int(settings[N_FIXED])
+    k = np.empty((stages, m))
+    y = x0.copy()
+    y_new = np.empty(m)
+    stage = np.empty(m)
+    sum_ = np.empty(m)
+    f = np.empty(m)
+    f_first = np.empty(m)
+    u = np.empty(n)
+    ws = workspace(n)
+    for i in range(n_save + 1):
+        out_t[i] = math.inf
+        for j in range(m):
+            out_x[i, j] = math.inf
+    stats[0] = stats[1] = stats[2] = 0
+
+    status = event(kind, y, cp, limits, ws)
+    # The first step: dt, or for adaptive steps 0.01 s, as diffrax 0.7 takes it (its initial-step
+    # rule returns 0.01 for the wrapped terms diffeqsolve passes it).
+    tprev = t0
+    tnext = min(t0 + (0.01 if adaptive else settings[DT]), t1)
+    if fsal:
+        field(kind, t0, y, p, cp, u, ws, f_first)
+    done_fixed = 1
+    saved = 0
+    steps = 0
+    while status == COMPLETED and tprev < t1 and steps < max_steps:
+        h = tnext - tprev
+        for i in range(stages):
+            if i == 0 and fsal:
+                for j in range(m):
+                    k[0, j] = h * f_first[j]
+                continue
+            _combine(a[i], i, k, y, sum_, stage)
+            ti = tnext if c[i] == 1.0 else tprev + c[i] * h
+            field(kind, ti, stage, p, cp, u, ws, f)
+            for j in range(m):
+                k[i, j] = h * f[j]
+        _combine(b, stages, k, y, sum_, y_new)
+        steps += 1
+
+        if adaptive:  # diffrax PIDController(pcoeff=0, icoeff=1, dcoeff=0), RMS norm
+            has_nan = False
+            for j in range(m):
+                has_nan = has_nan or math.isnan(y_new[j])
+            _combine(e, stages, k, y, sum_, stage)  # sum_ = the error estimate
+            acc = 0.0
+            for j in range(m):
+                err = sum_[j]
+                if math.isnan(err):
+                    err = math.inf
+                y1j = y[j] if has_nan else y_new[j]
+                qj = err / (atol + max(abs(y[j]), abs(y1j)) * rtol)
+                acc += qj * qj
+            scaled = math.sqrt(acc / m)
+            keep = scaled < 1.0
+            inv_err = 1.0 / scaled
+            factor1 = inv_err ** (1.0 / settings[ERROR_ORDER])
+            lo = 1.0 if keep else 0.2
+            hi = 10.0 if keep else 0.9
+            factor = min(max(0.9 * factor1, lo), hi)
+            dt_next = h * factor
+            next_t0 = tnext if keep else tprev
+            next_t1 = next_t0 + dt_next
+        else:  # diffrax ConstantStepSize: t0 + (t1 - t0) k / N, the last step ending at t1
+            keep = True
+            done_fixed += 1
+            next_t0 = tnext
+            next_t1 = t0 + (t1 - t0) * (float(done_fixed) / float(n_fixed))
+            if done_fixed == n_fixed:
+                next_t1 = t1
+
+        if keep:
+            stats[1] += 1
+            while saved < n_save and ts[saved] <= tnext:
+                s = 0.0 if tnext == tprev else (ts[saved] - tprev) / (tnext - tprev)
+                interpolate(code, s, y, y_new, k, out_x[saved])
+                out_t[saved] = ts[saved]
+                saved += 1
+            for j in range(m):
+                y[j] = y_new[j]
+            if fsal:
+                for j in range(m):
+                    f_first[j] = f[j]
+        else:
+            stats[2] += 1
+        tprev = min(next_t0, t1)
+        if next_t1 > settings[CLIP]:  # diffrax's _clip_to_end
+            tnext = t1 if keep else tprev + 0.5 * (t1 - tprev)
+        else:
+            tnext = next_t1
+        if keep:
+            status = event(kind, y, cp, limits, ws)
+    stats[0] = steps
+    if status == COMPLETED and tprev < t1:
+        status = MAX_STEPS
+    out_t[n_save] = tprev
+    for j in range(m):
+        out_x[n_save, j] = y[j]
+    return status
+
+
+@njit(cache=True, error_model="numpy")
+def finish(
+    kind: int,
+    cp: np.ndarray,
+    out_t: np.ndarray,
+    out_x: np.ndarray,
+    out_u: np.ndarray,
+    out_r: np.ndarray,
+) -> int:
+    """Keep the finite samples as the reference simulator does, then u and r(t) on them.
+
+    The slots that are not finite take the last finite sample; the run is the first (number of
+    finite slots) samples. Returns that number.
+    """
+    slots, m = out_x.shape
+    n = m - 13
+    valid = np.empty(slots, dtype=np.bool_)
+    count = 0
+    last = 0
+    for i in range(slots):
+        ok = math.isfinite(out_t[i])
+        for j in range(m):
+            ok = ok and math.isfinite(out_x[i, j])
+        valid[i] = ok
+        if ok:
+            count += 1
+            last = i
+    for i in range(slots):
+        if not valid[i]:
+            out_t[i] = out_t[last]
+            for j in range(m):
+                out_x[i, j] = out_x[last, j]
+    ws = workspace(n)
+    refd = ws[0]
+    for i in range(count):
+        control(kind, out_t[i], out_x[i], cp, out_u[i], ws)  # refd = r(t), r', ... if kind > 0
+        if kind != NONE:
+            for j in range(3):
+                out_r[i, j] = refd[0, j]
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def simulate_one(
+    x0: np.ndarray,
+    p: np.ndarray,
+    kind: int,
+    cp: np.ndarray,
+    ts: np.ndarray,
+    code: int,
+    a: np.ndarray,
+    b: np.ndarray,
+    e: np.ndarray,
+    c: np.ndarray,
+    fsal: bool,
+    settings: np.ndarray,
+    limits: np.ndarray,
+    out_t: np.ndarray,
+    out_x: np.ndarray,
+    out_u: np.ndarray,
+    out_r: np.ndarray,
+    stats: np.ndarray,
+) -> tuple:
+    """One run: (status, number of samples); see :func:`integrate` and :func:`finish`."""
+    status = integrate(
+        x0, p, kind, cp, ts, code, a, b, e, c, fsal, settings, limits, out_t, out_x, stats
+    )
+    return status, finish(kind, cp, out_t, out_x, out_u, out_r)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def simulate_batch(
+    x0s: np.ndarray,
+    ps: np.ndarray,
+    kind: int,
+    cps: np.ndarray,
+    ts: np.ndarray,
+    code: int,
+    a: np.ndarray,
+    b: np.ndarray,
+    e: np.ndarray,
+    c: np.ndarray,
+    fsal: bool,
+    settings: np.ndarray,
+    limits: np.ndarray,
+    out_t: np.ndarray,
+    out_x: np.ndarray,
+    out_u: np.ndarray,
+    out_r: np.ndarray,
+    status: np.ndarray,
+    count: np.ndarray,
+    stats: np.ndarray,
+) -> None:
+    """Runs i = 0..N-1 in parallel (numba prange): x0s[i], ps[i], cps[i], limits[i]."""
+    for i in prange(x0s.shape[0]):
+        status[i], count[i] = simulate_one(
+            x0s[i], ps[i], kind, cps[i], ts, code, a, b, e, c, fsal, settings, limits[i],
+            out_t[i], out_x[i], out_u[i], out_r[i], stats[i],
+        )  # fmt: skip

@@ -1,0 +1,325 @@
+"""The numba backend (trirotor.fast): generated kernels, laws, integrators, events, batches, cache.
+
+Every comparison is against the reference: QuaternionModel.F, the JAX references and the diffrax
+simulator, on the same method and steps. The kernel cache of this module is a temporary folder,
+so the first use compiles from nothing and the subprocess test sees exactly this run's files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from trirotor import QuaternionModel, preset
+from trirotor.analysis.equilibria import find_relative_equilibrium
+from trirotor.control.references import Circle, SetPoint, Spiral, Switched
+from trirotor.scenarios import load_scenario
+from trirotor.simulate import simulate, simulate_ensemble
+
+
+@pytest.fixture(scope="module", autouse=True)
+def kernel_cache(tmp_path_factory):
+    """A fresh kernel cache for this module (TRIROTOR_CACHE_DIR)."""
+    folder = tmp_path_factory.mktemp("kernels")
+    old = os.environ.get("TRIROTOR_CACHE_DIR")
+    os.environ["TRIROTOR_CACHE_DIR"] = str(folder)
+    yield folder
+    if old is None:
+        del os.environ["TRIROTOR_CACHE_DIR"]
+    else:
+        os.environ["TRIROTOR_CACHE_DIR"] = old
+
+
+def _hover_state(airframe, rng, **conventions):
+    """A state near the airframe's spinning hover, moved, tilted and spun up a little."""
+    eq = find_relative_equilibrium(airframe, **conventions)
+    x = np.array(eq.quaternion_state)
+    x[0:6] += rng.normal(size=6) * 0.2
+    e = x[6:10] + rng.normal(size=4) * 0.05
+    x[6:10] = e / np.linalg.norm(e)
+    x[10:13] += rng.normal(size=3)
+    return x
+
+
+def _relative_error(a, b):
+    """Largest error relative to the largest magnitude of its block (position, velocity,
+    quaternion, body rates, rotor speeds; for torques all of them)."""
+    blocks = [slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13), slice(13, None)]
+    if a.shape[1] < 13:
+        blocks = [slice(None)]
+    return max(float(np.abs(a[:, k] - b[:, k]).max() / np.abs(b[:, k]).max()) for k in blocks)
+
+
+# --------------------------------------------------------------------------- generated model
+
+RHS_CASES = [
+    ("paper", "physical", "absolute"),
+    ("stable", "paper", "relative"),
+    ("quadrotor", "physical", "relative"),
+    ("hexarotor", "paper", "absolute"),
+]
+
+
+@pytest.mark.parametrize(("name", "reaction", "rotor_drag"), RHS_CASES)
+def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
+    from trirotor.fast import compile_model
+
+    af = preset(name)
+    model = QuaternionModel(af, reaction=reaction, rotor_drag=rotor_drag)
+    kernels = compile_model(model)
+    p = kernels.parameters(af)
+    F = eqx.filter_jit(model.F)
+    hover = np.sqrt(float(af.mass * af.gravity) / float(af.thrust_coefficients.sum()))
+    n = af.n_rotors
+    for _ in range(20):
+        x = np.concatenate(
+            [
+                rng.normal(size=6),
+                rng.normal(size=4),  # not normalised: the norm-restoring term is exercised
+                rng.normal(size=3) * 5.0,
+                hover * rng.uniform(0.3, 1.5, size=n) * rng.choice([-1.0, 1.0], size=n),
+            ]
+        )
+        u = rng.normal(size=n) * 1e3 * float(af.rotor_drags.max())
+        ref = np.asarray(F(jnp.asarray(x), jnp.asarray(u)))
+        fast = kernels.F(x, u, p)
+        blocks = [slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13), slice(13, 13 + n)]
+        for block in blocks:
+            err = np.linalg.norm(fast[block] - ref[block])
+            assert err <= 1e-12 * np.linalg.norm(ref[block]) + 1e-300, (block, fast, ref)
+
+
+def test_flop_counts_and_parameter_layout():
+    from trirotor.fast import compile_model, parameter_names, parameter_vector
+
+    kernels = compile_model(3, "physical", "absolute")
+    flops = kernels.flops
+    assert set(flops) == {"rhs", "position_terms"}
+    assert all(isinstance(v, int) and v > 0 for v in flops.values())
+    af = preset("paper")
+    p = parameter_vector(af)
+    names = parameter_names(3)
+    assert len(p) == len(names) == len(kernels.module.PARAMETER_NAMES)
+    assert p[names.index("m")] == pytest.approx(0.10)
+    assert p[names.index("kh_2")] == pytest.approx(1.5e-7)
+    with pytest.raises(ValueError, match="rotors"):
+        kernels.parameters(preset("quadrotor"))
+
+
+REFERENCES = [
+    SetPoint([1.0, 2.0, 3.0]),
+    Circle([0.1, 0.2, 0.3], 0.5, 0.3),
+    Spiral([0.0, 1.0, 0.0], 0.7, 0.2, 0.5, 10.0),
+    Switched(Spiral([0.0, 0.0, 0.0]), SetPoint([20.0, 25.0, 30.0]), 50.0),
+    Switched(
+        Circle([0.0, 0.0, 0.0]), Spiral([2.0, 2.0, 3.0]), 5.0, shaping="minimum_jerk", duration=3.0
+    ),
+]
+
+
+@pytest.mark.parametrize("ref", REFERENCES, ids=lambda r: type(r).__name__)
+def test_reference_derivatives_equal_autodiff(ref):
+    from trirotor.fast.references import encode_reference, reference_derivatives
+
+    d1 = lambda t: jax.jvp(ref, (t,), (jnp.ones_like(t),))[1]  # noqa: E731
+    d2 = lambda t: jax.jvp(d1, (t,), (jnp.ones_like(t),))[1]  # noqa: E731
+    d3 = lambda t: jax.jvp(d2, (t,), (jnp.ones_like(t),))[1]  # noqa: E731
+    derivatives = jax.jit(lambda t: jnp.stack([ref(t), d1(t), d2(t), d3(t)]))
+    out = np.zeros((12, 3))
+    rp = encode_reference(ref)
+    # 5.0 and 8.0 are the ends of the minimum-jerk blend, 50.0 the step: JAX's ties
+    for t in (0.0, 1.3, 4.99, 5.0, 6.5, 8.0, 9.7, 49.9, 50.0, 51.0):
+        reference_derivatives(t, rp, out)
+        expected = np.asarray(derivatives(jnp.asarray(t)))
+        np.testing.assert_allclose(out[:4], expected, rtol=1e-13, atol=1e-13)
+
+
+def test_stabilized_output_zeroing_law_matches_reference(h2_spiral, rng):
+    """The kernel's StabilizedOutputZeroing u(t, x) is the JAX law's (gains need no design here:
+    the law is checked, not the loop)."""
+    from trirotor.control.relaxed_hover import StabilizedOutputZeroing
+    from trirotor.fast import lower
+
+    _, inner, x0 = h2_spiral
+    r_star = np.concatenate([np.zeros(6), rng.normal(size=8) * 0.1])
+    law = StabilizedOutputZeroing(
+        inner=inner, K=jnp.asarray(rng.normal(size=(3, 14))), r_star=jnp.asarray(r_star),
+        max_error=0.5,
+    )  # fmt: skip
+    reference = eqx.filter_jit(lambda t, x: law(t, x))
+    lowered = lower(law)
+    for t in (0.0, 3.7, 49.0, 50.0, 63.2):
+        x = (
+            x0
+            + rng.normal(size=16)
+            * np.r_[np.full(6, 0.5), np.full(4, 0.05), np.ones(3), np.full(3, 50)]
+        )
+        u_ref = np.asarray(reference(jnp.asarray(t), jnp.asarray(x)))
+        np.testing.assert_allclose(
+            lowered(t, x), u_ref, rtol=1e-12, atol=1e-12 * np.abs(u_ref).max()
+        )
+
+
+def test_lower_rejects_unsupported_controllers():
+    from trirotor.fast import lower
+
+    with pytest.raises(ValueError, match="function is not supported by the numba backend"):
+        lower(lambda t, x: x[:3])
+
+    class Unknown:
+        pass
+
+    with pytest.raises(ValueError, match="Unknown is not supported"):
+        lower(Unknown())
+    plant = QuaternionModel(preset("paper"))
+    with pytest.raises(ValueError, match="solver: 'dopri8' is not available"):
+        simulate(plant, None, np.r_[np.zeros(6), 1, 0, 0, 0, np.zeros(3), np.ones(3)], (0, 1),
+                 backend="numba", solver="dopri8")  # fmt: skip
+    with pytest.raises(ValueError, match="backend"):
+        simulate(plant, None, np.zeros(16), (0, 1), backend="torch")
+
+
+# --------------------------------------------------------------------------- against diffrax
+
+
+def _compare(plant, controller, x0, t1, **options):
+    """Both backends on the same run: same samples, status and message."""
+    fast = simulate(plant, controller, x0, (0.0, t1), saveat=41, backend="numba", **options)
+    ref = simulate(plant, controller, x0, (0.0, t1), saveat=41, **options)
+    assert fast.status == ref.status
+    assert fast.message == ref.message
+    if options.get("dt") is not None:  # fixed steps: the same times, bit for bit
+        np.testing.assert_array_equal(fast.t, ref.t)
+    else:  # adaptive: an event ends the run at a step end, a sum of step sizes
+        np.testing.assert_allclose(fast.t, ref.t, rtol=1e-12, atol=0)
+    assert fast.settings == {**ref.settings, "backend": "numba"}
+    return fast, ref
+
+
+def test_rk4_open_loop_matches_reference(rng):
+    plant = QuaternionModel(preset("paper"))
+    x0 = _hover_state(plant.airframe, rng)
+    fast, ref = _compare(plant, None, x0, 1.0, solver="rk4", dt=1e-3)
+    assert _relative_error(fast.x, ref.x) < 1e-10
+    assert fast.u.shape == ref.u.shape and not fast.u.any()
+    assert fast.output.shape == ref.output.shape == (len(ref.t), 0)
+
+
+@pytest.fixture(scope="module")
+def h2_spiral():
+    """(plant, output zeroing, x0) of the paper's spiral on the stable-zero-dynamics airframe."""
+    return load_scenario("h2-spiral").build()
+
+
+def test_rk4_output_zeroing_spiral_matches_reference(h2_spiral):
+    plant, controller, x0 = h2_spiral
+    fast, ref = _compare(plant, controller, x0, 2.0, solver="rk4", dt=1e-3)
+    assert fast.status == "completed"
+    assert _relative_error(fast.x, ref.x) < 1e-10
+    assert _relative_error(fast.u, ref.u) < 1e-10
+    np.testing.assert_allclose(fast.reference, ref.reference, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.output, ref.output, rtol=0, atol=1e-10)
+
+
+def test_rk4_relaxed_hover_move_matches_reference():
+    scenario = load_scenario("relaxed-hover-move").with_overrides({"reference.switch.time": 0.5})
+    plant, controller, x0 = scenario.build()  # the 3 m carrot is clipping after the switch
+    fast, ref = _compare(plant, controller, x0, 1.0, solver="rk4", dt=1e-3)
+    assert fast.status == "completed"
+    assert np.linalg.norm(ref.output[-1]) > 3.0
+    assert _relative_error(fast.x, ref.x) < 1e-10
+    assert _relative_error(fast.u, ref.u) < 1e-10
+
+
+def test_alpha_singular_event_on_paper_airframe():
+    """Output zeroing alone loses rotor 1 near t = 3.06 s: the same step of the same method."""
+    plant, controller, x0 = load_scenario("h1-paper-airframe").build()
+    fast, ref = _compare(plant, controller, x0, 3.5)  # tsit5, adaptive, the defaults
+    assert ref.status == "alpha_singular" and 3.0 < ref.t_end < 3.1
+    assert abs(fast.t_end - ref.t_end) < 1e-6
+    assert _relative_error(fast.x[:-1], ref.x[:-1]) < 1e-8
+
+
+def test_adaptive_matches_tight_reference(rng):
+    plant = QuaternionModel(preset("stable"))
+    x0 = _hover_state(plant.airframe, rng)
+    ref = simulate(plant, None, x0, (0.0, 1.0), saveat=21, solver="dopri8", rtol=1e-12, atol=1e-12)
+    for solver in ("tsit5", "dopri5"):
+        fast = simulate(plant, None, x0, (0.0, 1.0), saveat=21, backend="numba", solver=solver,
+                        rtol=1e-10, atol=1e-10)  # fmt: skip
+        assert fast.status == ref.status == "completed"
+        assert _relative_error(fast.x, ref.x) < 1e-8, solver
+
+
+# --------------------------------------------------------------------------- batches, cache
+
+
+def test_batch_equals_single_runs(h2_spiral, rng):
+    plant, controller, x0 = h2_spiral
+    x0s = np.repeat(x0[None], 3, axis=0)
+    x0s[:, 0:3] += rng.normal(size=(3, 3)) * 0.2
+    batch = simulate(plant, controller, x0s, (0.0, 1.0), saveat=11, backend="numba", solver="rk4",
+                     dt=1e-3)  # fmt: skip
+    for x, run in zip(x0s, batch, strict=True):
+        single = simulate(plant, controller, x, (0.0, 1.0), saveat=11, backend="numba",
+                          solver="rk4", dt=1e-3)  # fmt: skip
+        np.testing.assert_array_equal(run.x, single.x)
+        np.testing.assert_array_equal(run.u, single.u)
+        assert run.status == single.status
+    # per-run parameters: airframes that differ in their numbers, each run with its own floor
+    base = preset("paper")
+    airframes = [
+        base,
+        eqx.tree_at(lambda a: a.mass, base, jnp.asarray(0.12)),
+        eqx.tree_at(lambda a: a.body_drag, base, 1.5e-2 * jnp.eye(3)),
+    ]
+    plants = [QuaternionModel(af) for af in airframes]
+    starts = [_hover_state(af, rng) for af in airframes]
+    runs = simulate_ensemble(plants, [None] * 3, starts, (0.0, 0.5), saveat=6, backend="numba",
+                             solver="rk4", dt=1e-3)  # fmt: skip
+    for p, x, run in zip(plants, starts, runs, strict=True):
+        single = simulate(p, None, x, (0.0, 0.5), saveat=6, backend="numba", solver="rk4", dt=1e-3)
+        np.testing.assert_array_equal(run.x, single.x)
+
+
+def test_second_process_loads_the_cached_kernels(kernel_cache):
+    from trirotor.fast import warm_up
+
+    plant = QuaternionModel(preset("paper"))
+    kernels = warm_up(plant)  # compiled in this process by now
+    stamp = kernels.path.stat().st_mtime_ns
+    script = textwrap.dedent(
+        """
+        import json
+        from trirotor import QuaternionModel, preset
+        from trirotor.fast import warm_up
+        k = warm_up(QuaternionModel(preset("paper")))
+        names = ("simulate_one", "simulate_batch", "rhs")
+        stats = {n: getattr(k.module, n).stats for n in names}
+        print(json.dumps({
+            "path": str(k.path), "generated": k.generated,
+            "hits": {n: sum(s.cache_hits.values()) for n, s in stats.items()},
+            "misses": {n: sum(s.cache_misses.values()) for n, s in stats.items()},
+        }))
+        """
+    )
+    env = {**os.environ, "TRIROTOR_CACHE_DIR": str(kernel_cache)}
+    done = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["path"] == str(kernels.path)
+    assert report["generated"] is False  # the generated source was reused ...
+    assert kernels.path.stat().st_mtime_ns == stamp  # ... untouched
+    assert all(report["hits"][n] >= 1 for n in report["hits"])  # and numba loaded machine code
+    assert all(report["misses"][n] == 0 for n in report["misses"])
