@@ -93,28 +93,44 @@ def fast_closed_loop(name: str, budget: Budget, n_save: int = 1001) -> dict[str,
     }
 
 
-def fast_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) -> dict[str, Any]:
-    """The fast path's RK4 per step on the open-loop case (zero torque), with its error."""
+def fast_open_loop(
+    budget: Budget, duration: float = 1.0, n_save: int = 11, timed: float = 15.0
+) -> dict[str, Any]:
+    """The fast path's RK4 on the open-loop case (zero torque): its error over ``duration``,
+    its time per step over a ``timed``-second run (so the per-call overhead of ``simulate``,
+    about a millisecond, does not count as stepping; the rotors spin down meanwhile, so the
+    rotor-floor event is set below where they get to)."""
     plant, x0, _ = measure.open_loop_case("paper")
     ts = np.linspace(0.0, duration, n_save)
     ref = simulate(
         plant, None, x0, (0.0, duration), saveat=ts, solver="dopri8", rtol=1e-12, atol=1e-12
     )
 
-    def run():
+    def run(t1: float, saveat: Any, rotor_margin: float = 0.01):
         return simulate(
-            plant, None, x0, (0.0, duration), saveat=ts, solver="rk4", dt=budget.dt, backend="numba"
+            plant,
+            None,
+            x0,
+            (0.0, t1),
+            saveat=saveat,
+            solver="rk4",
+            dt=budget.dt,
+            backend="numba",
+            rotor_margin=rotor_margin,
         )
 
-    run()
-    wall, traj = _best_of(max(budget.repeat, 3), run)
-    steps = math.ceil(duration / np.nextafter(budget.dt, np.inf))
+    traj = run(duration, ts)
+    wall, long = _best_of(max(budget.repeat, 3), lambda: run(timed, 2, rotor_margin=1e-12))
+    if long.status != "completed":
+        raise RuntimeError(f"open-loop timing run stopped: {long.message}")
+    steps = math.ceil(timed / np.nextafter(budget.dt, np.inf))
     return {
         "duration": duration,
+        "timed_duration": timed,
         "steps": steps,
         "wall_time": wall,
         "time_per_step": wall / steps,
-        "errors": measure.state_errors(traj.x, ref.x),
+        "errors": measure.state_errors(traj.x[:n_save], ref.x[:n_save]),
     }
 
 
@@ -137,8 +153,8 @@ def mujoco_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) ->
         "steps": n,
         "wall_time": wall,
         "time_per_step": wall / n,
-        "bare_mj_step": vehicle.time_bare_steps(x0, zero, n) / n,
-        "errors": measure.state_errors(out.x, ref.x),
+        "bare_mj_step": vehicle.time_bare_steps(x0, zero, n),
+        "errors": measure.state_errors(out.x[:n_save], ref.x[:n_save]),
     }
 
 
@@ -324,9 +340,9 @@ def to_markdown(r: dict[str, Any]) -> str:
             )
     o = r["open_loop"]
     lines += [
-        f"| open loop, 1 s | fast path (numba RK4) | | {us(o['fast']['time_per_step'])} | "
+        f"| open loop (zero torque) | fast path (numba RK4) | | {us(o['fast']['time_per_step'])} | "
         f"{o['fast']['errors']['error']:.1e} | 1 |",
-        f"| open loop, 1 s | MuJoCo RK4 (forces per step; bare mj_step "
+        f"| open loop (zero torque) | MuJoCo RK4 (forces per step; bare mj_step "
         f"{us(o['mujoco']['bare_mj_step'])}) | | {us(o['mujoco']['time_per_step'])} | "
         f"{o['mujoco']['errors']['error']:.1e} | {o['speedup_vs_mujoco']:.0f}x slower |",
     ]
