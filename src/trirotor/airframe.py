@@ -20,7 +20,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tempfile
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -32,6 +31,8 @@ import jax.numpy as jnp
 import numpy as np
 import tomli_w
 from jaxtyping import Array, Float
+
+from trirotor.files import write_text_atomic
 
 __all__ = [
     "PRESETS",
@@ -343,17 +344,7 @@ def load_airframe(path: str | os.PathLike[str]) -> Airframe:
 
 def save_airframe(airframe: Airframe, path: str | os.PathLike[str]) -> Path:
     """Write an airframe TOML file atomically (temporary file, then rename)."""
-    path = Path(path)
-    text = airframe_to_toml(airframe)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, airframe_to_toml(airframe))
 
 
 # --------------------------------------------------------------------------- presets

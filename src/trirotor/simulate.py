@@ -24,6 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from trirotor.airframe import unnamed
 from trirotor.control.output_zeroing import OutputZeroing
 from trirotor.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
 from trirotor.trajectory import Trajectory
@@ -265,11 +266,12 @@ def _prepare(model, x0, t_span, saveat, options):
 
 
 def _run(plant, controller, x0: np.ndarray, opts: SimulationOptions) -> tuple[_Run, float]:
-    """The solve's pytree; events are relative to the largest initial rotor speed."""
+    """The solve's pytree (airframe names stripped: one compile per structure); events are
+    relative to the largest initial rotor speed."""
     speeds = float(np.abs(np.atleast_2d(x0)[:, 13:]).max())
     floor = opts.rotor_margin * speeds
     ceiling = opts.max_rotor_factor * max(speeds, 1.0)
-    return _Run(plant, controller, jnp.asarray(floor), jnp.asarray(ceiling), opts), floor
+    return unnamed(_Run(plant, controller, jnp.asarray(floor), jnp.asarray(ceiling), opts)), floor
 
 
 def _check_backend(backend: str) -> None:
@@ -370,12 +372,14 @@ def simulate_ensemble(
         speeds = np.abs(x0[13:]).max()
         floors.append(opts.rotor_margin * speeds)
         runs.append(
-            _Run(
-                plant,
-                controller,
-                jnp.asarray(floors[-1]),
-                jnp.asarray(opts.max_rotor_factor * max(speeds, 1.0)),
-                opts,
+            unnamed(
+                _Run(
+                    plant,
+                    controller,
+                    jnp.asarray(floors[-1]),
+                    jnp.asarray(opts.max_rotor_factor * max(speeds, 1.0)),
+                    opts,
+                )
             )
         )
     parts = [eqx.partition(r, eqx.is_array) for r in runs]

@@ -190,3 +190,18 @@ def _mass_axes(a):
     """vmap axes: batch the mass only."""
     axes = jax.tree_util.tree_map(lambda _: None, a)
     return eqx.tree_at(lambda af: af.mass, axes, 0, is_leaf=lambda x: x is None)
+
+
+def test_unnamed_airframes_share_one_structure():
+    """Names are labels: stripped, two airframes of one layout have equal pytree structure (one
+    JAX compile), while every number is kept."""
+    from trirotor.airframe import unnamed
+
+    paper, stable = preset("paper"), preset("stable")
+    assert jax.tree.structure(paper) != jax.tree.structure(stable)
+    a, b = unnamed((paper, stable))
+    assert a.name == b.name == ""
+    assert jax.tree.structure(a) == jax.tree.structure(b)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(paper), strict=True):
+        assert np.array_equal(x, y)
+    assert paper.name == "paper"  # the input is not changed

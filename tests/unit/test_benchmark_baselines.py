@@ -13,11 +13,13 @@ import itertools
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 
 from trirotor import PRESETS, QuaternionModel, preset
 from trirotor.benchmark import measure
+from trirotor.benchmark.mujoco_baseline import MujocoVehicle
 from trirotor.benchmark.numpy_baseline import (
     NumpyOutputZeroing,
     NumpyRelaxedHover,
@@ -259,16 +261,7 @@ def test_rk4_is_fourth_order_and_solve_ivp_meets_its_tolerance():
 
 # --------------------------------------------------------------------------- MuJoCo
 
-try:
-    import mujoco
 
-    from trirotor.benchmark.mujoco_baseline import MujocoVehicle
-except ImportError:  # the optional dependency (trirotor[bench]); the tests above still run
-    mujoco = None
-pytestmark_mujoco = pytest.mark.skipif(mujoco is None, reason="mujoco is not installed")
-
-
-@pytestmark_mujoco
 def test_mujoco_model_mass_inertia_and_conventions(rng):
     """Total mass and centre of mass exact; free-joint qvel = (world velocity, body rates); the
     added generalized forces equal MuJoCo's own mapping (mj_applyFT) of the physical forces."""
@@ -309,7 +302,6 @@ def test_mujoco_model_mass_inertia_and_conventions(rng):
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
 
 
-@pytestmark_mujoco
 @pytest.mark.parametrize(("name", "reaction", "rotor_drag"), CASES)
 def test_mujoco_accelerations_equal_the_trirotor_model(name, reaction, rotor_drag, rng):
     """mj_forward's qacc (free joint: world linear, body angular; hinges: Omega_dot) equals the
@@ -331,7 +323,6 @@ def test_mujoco_accelerations_equal_the_trirotor_model(name, reaction, rotor_dra
         np.testing.assert_allclose(d.qacc, expected, rtol=1e-10, atol=1e-13 * scale)
 
 
-@pytestmark_mujoco
 def test_mujoco_conserves_angular_momentum(rng):
     """Thrust, drag and gravity off: total angular momentum (MuJoCo's own, and the trirotor's
     of the converted states) is constant to the RK4 truncation error."""
@@ -376,7 +367,6 @@ def mujoco_error(af, case, dt, forces="step"):
     return measure.state_errors(run.x, x_ref)["error"]
 
 
-@pytestmark_mujoco
 def test_mujoco_holds_the_relative_equilibrium(open_loop):
     """At the spinning hover the held forces (world thrust m g e_z, body moments) are exactly
     constant, so the force hold costs nothing: agreement to the reference's own accuracy."""
@@ -385,7 +375,6 @@ def test_mujoco_holds_the_relative_equilibrium(open_loop):
         assert mujoco_error(af, cases[False], dt) < 1e-9
 
 
-@pytestmark_mujoco
 def test_mujoco_error_is_that_of_the_force_hold(open_loop):
     """From a perturbed hover the per-step force hold makes MuJoCo first order: the error halves
     with dt (and is below 10 dt per second of flight here). Evaluating the forces in every RK4
@@ -401,7 +390,6 @@ def test_mujoco_error_is_that_of_the_force_hold(open_loop):
     assert stage[1] < 1e-7
 
 
-@pytestmark_mujoco
 def test_mujoco_torque_schedule_is_zero_order_hold():
     af = preset("paper")
     _, x0, torques = measure.open_loop_case("paper", perturbed=False)
@@ -417,7 +405,6 @@ def test_mujoco_torque_schedule_is_zero_order_hold():
 # --------------------------------------------------------------------------- measurements
 
 
-@pytestmark_mujoco
 def test_measurements_return_figures(open_loop):
     """The measurement functions run and report what they claim (no timing asserted)."""
     result = measure.measure_mujoco("paper", duration=1.0, dt=1e-3, n_save=11, repeat=1)

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from trirotor.benchmark import measure
+from trirotor.files import write_text_atomic
 from trirotor.simulate import simulate
 
 __all__ = ["Budget", "run_benchmarks", "to_markdown", "write_results"]
@@ -197,6 +198,7 @@ _COMPILE_PROBE = """
 import time, sys
 start = time.perf_counter()
 from trirotor.benchmark import measure
+from trirotor.files import write_text_atomic
 from trirotor.simulate import simulate
 plant, controller, x0 = measure.scenario("h2-spiral")
 ready = time.perf_counter()
@@ -370,7 +372,7 @@ def to_markdown(r: dict[str, Any]) -> str:
 def write_results(results: dict[str, Any], out: Path) -> list[Path]:
     """bench.json and bench.md in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "bench.json", out / "bench.md"]
-    paths[0].write_text(json.dumps(results, indent=2, default=float) + "\n", encoding="utf-8")
-    paths[1].write_text(to_markdown(results), encoding="utf-8")
-    return paths
+    return [
+        write_text_atomic(out / "bench.json", json.dumps(results, indent=2, default=float) + "\n"),
+        write_text_atomic(out / "bench.md", to_markdown(results)),
+    ]

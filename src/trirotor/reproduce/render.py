@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import base64
 import html
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from trirotor.files import write_text_atomic
 from trirotor.reproduce.claims import Claim
 
 __all__ = ["SECTIONS", "claims_markdown", "render_html", "render_markdown"]
@@ -76,18 +75,6 @@ _VERDICT_CLASS = {
 }
 
 
-def _atomic_write(path: Path, text: str) -> Path:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def claims_markdown(claims: list[Claim], link_prefix: str = "") -> str:
     """The claims table in Markdown (the README quotes it)."""
     cell = lambda s: str(s).replace("|", "\\|")  # noqa: E731
@@ -122,7 +109,7 @@ def render_markdown(
         ]
         parts.append("")
         parts += [f"![{f}](figures/{f}.png)\n" for f in figures if f in available]
-    return _atomic_write(path, "\n".join(parts))
+    return write_text_atomic(path, "\n".join(parts))
 
 
 _STYLE = """
@@ -180,4 +167,4 @@ analysis.json (beside this page); trajectories are in data/, the movie is movie.
 {"".join(sections)}
 </body></html>
 """
-    return _atomic_write(path, page)
+    return write_text_atomic(path, page)
