@@ -417,8 +417,8 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
                 "analyses": {k: rep.to_dict() for k, rep in r["reports"].items()},
             }
             files.append(_write_json(work / "analysis.json", analysis))
-            pngs = sorted(p.stem for p in figures.glob("*.png"))
-            files.append(render_markdown(work / "report.md", table, analysis, {"figures": pngs}))
+            pngs = {p.stem for p in figures.glob("*.png")}
+            files.append(render_markdown(work / "report.md", table, analysis, pngs))
             files.append(render_html(work / "report.html", table, analysis, figures))
             return table
 

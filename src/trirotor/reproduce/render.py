@@ -91,7 +91,7 @@ def claims_markdown(claims: list[Claim], link_prefix: str = "") -> str:
 
 
 def render_markdown(
-    path: Path, claims: list[Claim], analysis: dict[str, Any], context: dict[str, Any]
+    path: Path, claims: list[Claim], analysis: dict[str, Any], figures: set[str]
 ) -> Path:
     """report.md: the claims table, then one section per kind of evidence."""
     parts = [
@@ -101,14 +101,13 @@ def render_markdown(
         "## Claims\n",
         claims_markdown(claims),
     ]
-    available = set(context["figures"])
-    for anchor, (title, text, figures) in SECTIONS.items():
+    for anchor, (title, text, names) in SECTIONS.items():
         parts.append(f'<a id="{anchor}"></a>\n\n## {title}\n\n{text}\n')
         parts += [
             f"- **{c.where}** ({c.verdict}): {c.computed}" for c in claims if c.evidence == anchor
         ]
         parts.append("")
-        parts += [f"![{f}](figures/{f}.png)\n" for f in figures if f in available]
+        parts += [f"![{f}](figures/{f}.png)\n" for f in names if f in figures]
     return write_text_atomic(path, "\n".join(parts))
 
 
