@@ -5,8 +5,8 @@
 
 Closed loop (``h2-spiral``: output zeroing on ``stable``; ``relaxed-hover-move``: relaxed-hover
 LQR on ``paper``): the numpy RK4 loop at fixed step dt, scipy's solve_ivp at the loosest
-tolerance that reaches the RK4 loop's error ("equal accuracy"; with --left also the error of
-the RK4 loop that takes the reference switch from the left), and, for context, the project's
+tolerance that reaches the RK4 loop's error ("equal accuracy"; both step onto the reference's
+switch from the left, as the project's simulators do), and, for context, the project's
 JAX reference simulator at the same fixed step. Open loop (``paper`` spinning hover, perturbed):
 MuJoCo RK4 with thrust and drag held over each step, and the numpy RK4 loop. Errors are against
 the reference simulator with dopri8 at rtol = atol = 1e-12 (see trirotor.benchmark.measure).
@@ -16,7 +16,6 @@ Wall-clock figures depend on the machine and its load; run it on an idle one.
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import platform
 import sys
@@ -50,30 +49,18 @@ def closed_loop(args: argparse.Namespace, results: list[dict[str, Any]]) -> list
             _row(case, f"numpy RK4 loop, dt {args.dt:g}", f"{rk['steps']} steps",
                  rk["time_per_step"], rk["wall_time"], rk["errors"])
         )  # fmt: skip
-        targets = [("", rk["errors"]["error"])]
-        if args.left:
-            left = measure.measure_numpy_rk4(
-                name, duration=args.duration, dt=args.dt, breakpoints=True
-            )
-            results.append(left)
-            lines.append(
-                _row(case, "numpy RK4 loop, switch from the left", f"{left['steps']} steps",
-                     left["time_per_step"], left["wall_time"], left["errors"])
-            )  # fmt: skip
-            targets.append((" (=left)", left["errors"]["error"]))
-        for method, (tag, target) in itertools.product(args.methods, targets):
+        target = rk["errors"]["error"]
+        for method in args.methods:
             ivp = measure.measure_solve_ivp(
                 name, duration=args.duration, method=method, target_error=target
             )
             results.append(ivp)
             chosen = ivp["chosen"]
             if chosen is None:
-                lines.append(
-                    f"{case:<22} solve_ivp {method}{tag}: no tolerance reached {target:.2e}"
-                )
+                lines.append(f"{case:<22} solve_ivp {method}: no tolerance reached {target:.2e}")
                 continue
             lines.append(
-                _row(case, f"solve_ivp {method}, rtol {chosen['rtol']:g}{tag}",
+                _row(case, f"solve_ivp {method}, rtol {chosen['rtol']:g}",
                      f"{chosen['nfev']} evals", None, chosen["wall_time"], chosen["errors"])
             )  # fmt: skip
         if args.jax:
@@ -123,7 +110,6 @@ def main(argv: list[str] | None = None) -> int:
         "--scenarios", nargs="*", default=list(measure.CLOSED_LOOP_SCENARIOS), help="closed loop"
     )
     parser.add_argument("--methods", nargs="*", default=["DOP853"], help="solve_ivp methods")
-    parser.add_argument("--left", action="store_true", help="also RK4 with switches from left")
     parser.add_argument("--no-jax", dest="jax", action="store_false", help="skip the JAX rows")
     parser.add_argument("--no-mujoco", dest="mujoco", action="store_false")
     parser.add_argument(

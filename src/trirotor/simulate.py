@@ -27,6 +27,7 @@ import numpy as np
 from trirotor.airframe import unnamed
 from trirotor.control.output_zeroing import OutputZeroing
 from trirotor.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
+from trirotor.steps import closed_loop_jumps, fixed_step_grid
 from trirotor.trajectory import Trajectory
 
 __all__ = ["BACKENDS", "EVENTS", "SimulationOptions", "simulate", "simulate_ensemble"]
@@ -127,17 +128,20 @@ class _Run(eqx.Module):
             "divergence": divergence,
         }
 
-    def solve(self, x0: jax.Array, t0: float, t1: float, ts: jax.Array):
+    def solve(self, x0: jax.Array, t0: float, t1: float, ts: jax.Array, steps: jax.Array | None):
+        """steps: for fixed steps the grid with the jumps (None: ConstantStepSize), for
+        adaptive ones the jump times (None: none); see :mod:`trirotor.steps`."""
         o = self.options
-        if o.solver == "rk4":
-            solver, controller, dt0 = _RK4(), diffrax.ConstantStepSize(), o.dt
-        else:
-            solver = _SOLVERS[o.solver]()
-            if o.dt is None:
-                controller = diffrax.PIDController(rtol=o.rtol, atol=o.atol)
-                dt0 = None
-            else:
+        solver = _RK4() if o.solver == "rk4" else _SOLVERS[o.solver]()
+        if o.dt is not None:
+            if steps is None:
                 controller, dt0 = diffrax.ConstantStepSize(), o.dt
+            else:
+                controller, dt0 = diffrax.StepTo(steps), None
+        else:
+            controller, dt0 = diffrax.PIDController(rtol=o.rtol, atol=o.atol), None
+            if steps is not None:
+                controller = diffrax.ClipStepSizeController(controller, jump_ts=steps)
         sol = diffrax.diffeqsolve(
             diffrax.ODETerm(self.vector_field),
             solver,
@@ -164,19 +168,19 @@ class _Run(eqx.Module):
 
 
 @eqx.filter_jit
-def _solve_one(run: _Run, x0, t0, t1, ts):
-    return run.solve(x0, t0, t1, ts)
+def _solve_one(run: _Run, x0, t0, t1, ts, steps):
+    return run.solve(x0, t0, t1, ts, steps)
 
 
 @eqx.filter_jit
-def _solve_batch(run: _Run, x0s, t0, t1, ts):
-    return jax.vmap(lambda x0: run.solve(x0, t0, t1, ts))(x0s)
+def _solve_batch(run: _Run, x0s, t0, t1, ts, steps):
+    return jax.vmap(lambda x0: run.solve(x0, t0, t1, ts, steps))(x0s)
 
 
 @eqx.filter_jit
-def _solve_ensemble(dynamic: _Run, static: _Run, x0s, t0, t1, ts):
+def _solve_ensemble(dynamic: _Run, static: _Run, x0s, t0, t1, ts, steps):
     def one(d, x0):
-        return eqx.combine(d, static).solve(x0, t0, t1, ts)
+        return eqx.combine(d, static).solve(x0, t0, t1, ts, steps)
 
     return jax.vmap(one)(dynamic, x0s)
 
@@ -274,6 +278,13 @@ def _run(plant, controller, x0: np.ndarray, opts: SimulationOptions) -> tuple[_R
     return unnamed(_Run(plant, controller, jnp.asarray(floor), jnp.asarray(ceiling), opts)), floor
 
 
+def _steps(opts: SimulationOptions, jumps: np.ndarray, t0: float, t1: float) -> jax.Array | None:
+    """The ``steps`` argument of :meth:`_Run.solve` (None when the loop has no jumps)."""
+    if jumps.size == 0:
+        return None
+    return jnp.asarray(jumps if opts.dt is None else fixed_step_grid(t0, t1, opts.dt, jumps))
+
+
 def _check_backend(backend: str) -> None:
     if backend not in BACKENDS:
         raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
@@ -296,6 +307,7 @@ def simulate(
     saveat: int | Sequence[float] = 201,
     settings: dict[str, Any] | None = None,
     backend: Literal["jax", "numba"] = "jax",
+    jump_times: Sequence[float] = (),
     **options: Any,
 ) -> Trajectory | list[Trajectory]:
     """Simulate ``model`` under ``controller(t, x) -> u`` from ``x0`` over ``t_span``.
@@ -311,6 +323,9 @@ def simulate(
         backend: ``"jax"`` (diffrax, the reference) or ``"numba"``: generated CPU kernels with
             the same methods (tsit5, dopri5, rk4), events and results, batches in parallel
             (:mod:`trirotor.fast`; controllers as ``trirotor.fast.lower`` supports them).
+        jump_times: times (s) where ``controller`` is discontinuous, besides those of its
+            ``reference`` (a switch): no step evaluates the law across one
+            (:mod:`trirotor.steps`).
         **options: :class:`SimulationOptions` fields (solver, rtol, atol, dt, event limits,
             progress: a progress bar for single runs of the jax backend).
 
@@ -322,24 +337,22 @@ def simulate(
     opts, plant, x0, t0, t1, ts = _prepare(model, x0, t_span, saveat, options)
     run, floor = _run(plant, controller, x0, opts)
     record = _record(opts, plant, t0, t1, settings)
+    jumps = closed_loop_jumps([controller], t0, t1, jump_times)
     if backend == "numba":
         from trirotor.fast.simulate import simulate_numba
 
         x0s = np.atleast_2d(x0)
         N, ceiling = len(x0s), float(run.rotor_ceiling)
         out = simulate_numba(
-            [plant] * N, [controller] * N, x0s, t0, t1, ts, opts, [floor] * N, [ceiling] * N, record
-        )
+            [plant] * N, [controller] * N, x0s, t0, t1, ts, opts, [floor] * N, [ceiling] * N,
+            record, jumps,
+        )  # fmt: skip
         return out if x0.ndim == 2 else out[0]
+    args = (jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts), _steps(opts, jumps, t0, t1))
     if x0.ndim == 2:
-        results = _solve_batch(
-            run, jnp.asarray(x0), jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts)
-        )
+        results = _solve_batch(run, jnp.asarray(x0), *args)
         return _trajectories(results, [controller] * len(x0), [floor] * len(x0), record)
-    results = [
-        np.asarray(r)[None]
-        for r in _solve_one(run, jnp.asarray(x0), jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts))
-    ]
+    results = [np.asarray(r)[None] for r in _solve_one(run, jnp.asarray(x0), *args)]
     return _trajectories(results, [controller], [floor], record)[0]
 
 
@@ -352,13 +365,15 @@ def simulate_ensemble(
     saveat: int | Sequence[float] = 201,
     settings: dict[str, Any] | None = None,
     backend: Literal["jax", "numba"] = "jax",
+    jump_times: Sequence[float] = (),
     **options: Any,
 ) -> list[Trajectory]:
     """Batch over parameters: run i simulates ``models[i]`` under ``controllers[i]`` from
     ``x0s[i]``, all in one ``jax.vmap``-ed compiled call. Models and controllers must share their
     structure (same rotor count, conventions and controller kind) and differ only in numbers, e.g.
     airframes made with ``eqx.tree_at`` and controllers designed on each. ``backend="numba"``
-    runs them in parallel on the CPU cores instead, with one parameter vector per run."""
+    runs them in parallel on the CPU cores instead, with one parameter vector per run. Every run
+    steps onto the jump times of all (``jump_times`` and the controllers' references)."""
     _check_backend(backend)
     if not len(models) == len(controllers) == len(x0s):
         raise ValueError(
@@ -389,6 +404,7 @@ def simulate_ensemble(
     ):
         raise ValueError("models, controllers: every run must have the same structure")
     record = _record(opts, prepared[0][1], t0, t1, settings)
+    jumps = closed_loop_jumps(controllers, t0, t1, jump_times)
     if backend == "numba":
         from trirotor.fast.simulate import simulate_numba
 
@@ -396,11 +412,12 @@ def simulate_ensemble(
         x0s = np.stack([p[2] for p in prepared])
         ceilings = [float(r.rotor_ceiling) for r in runs]
         return simulate_numba(
-            plants, list(controllers), x0s, t0, t1, ts, opts, floors, ceilings, record
+            plants, list(controllers), x0s, t0, t1, ts, opts, floors, ceilings, record, jumps
         )
     dynamic = jax.tree.map(lambda *leaves: jnp.stack(leaves), *[p[0] for p in parts])
     x0 = jnp.stack([jnp.asarray(p[2]) for p in prepared])
     results = _solve_ensemble(
-        dynamic, static, x0, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts)
-    )
+        dynamic, static, x0, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts),
+        _steps(opts, jumps, t0, t1),
+    )  # fmt: skip
     return _trajectories(results, list(controllers), floors, record)

@@ -230,14 +230,26 @@ def test_rk4_output_zeroing_spiral_matches_reference(h2_spiral):
     np.testing.assert_allclose(fast.output, ref.output, rtol=0, atol=1e-10)
 
 
-def test_rk4_relaxed_hover_move_matches_reference():
-    scenario = load_scenario("relaxed-hover-move").with_overrides({"reference.switch.time": 0.5})
+@pytest.mark.parametrize("switch", [0.5, 0.5003])  # on the grid, and inside a step
+def test_rk4_relaxed_hover_move_matches_reference(switch):
+    """The steps onto the switch (trirotor.steps) are the same in both backends."""
+    scenario = load_scenario("relaxed-hover-move").with_overrides({"reference.switch.time": switch})
     plant, controller, x0 = scenario.build()  # the 3 m carrot is clipping after the switch
     fast, ref = _compare(plant, controller, x0, 1.0, solver="rk4", dt=1e-3)
     assert fast.status == "completed"
     assert np.linalg.norm(ref.output[-1]) > 3.0
     assert _relative_error(fast.x, ref.x) < 1e-10
     assert _relative_error(fast.u, ref.u) < 1e-10
+
+
+def test_adaptive_steps_clip_at_the_switch_as_diffrax():
+    """tsit5 (FSAL) ends a step one ulp before the switch and resumes one ulp after it, with its
+    first stage evaluated afresh, as diffrax's ClipStepSizeController(jump_ts=...)."""
+    scenario = load_scenario("relaxed-hover-move").with_overrides({"reference.switch.time": 0.5})
+    plant, controller, x0 = scenario.build()
+    fast, ref = _compare(plant, controller, x0, 1.0, solver="tsit5")
+    assert fast.status == "completed"
+    assert _relative_error(fast.x, ref.x) < 1e-10
 
 
 def test_alpha_singular_event_on_paper_airframe():

@@ -49,6 +49,7 @@ from trirotor.dynamics import QuaternionModel
 from trirotor.rotation import quaternion_from_euler
 from trirotor.scenarios import load_scenario
 from trirotor.simulate import simulate
+from trirotor.steps import fixed_step_grid
 
 __all__ = [
     "CLOSED_LOOP_SCENARIOS",
@@ -160,14 +161,12 @@ def measure_numpy_rk4(
     duration: float = 100.0,
     dt: float = 1e-3,
     n_save: int = 1001,
-    breakpoints: bool = False,
 ) -> dict[str, Any]:
     """The numpy closed loop of a scenario by the plain Python RK4 loop at fixed step dt.
 
-    With ``breakpoints=False`` the loop takes the reference simulator's steps exactly (its
-    results equal ``simulate(..., solver="rk4")`` to rounding), so a reference switch at a step
-    end costs an O(dt) error; ``breakpoints=True`` approaches the switch times from the left
-    (:func:`~trirotor.benchmark.numpy_baseline.rk4`).
+    The loop takes the reference simulator's steps exactly, the reference's switch approached
+    from the left (:func:`~trirotor.benchmark.numpy_baseline.rk4`), so its results equal
+    ``simulate(..., solver="rk4")`` to rounding.
     """
     plant, controller, x0 = scenario(name)
     loop = closed_loop(plant, controller)
@@ -180,12 +179,12 @@ def measure_numpy_rk4(
         (0.0, duration),
         dt,
         save_every=every,
-        breakpoints=loop.breakpoints if breakpoints else (),
+        breakpoints=loop.breakpoints,
     )
     wall = time.perf_counter() - start
-    steps = math.ceil(duration / np.nextafter(dt, np.inf))
+    steps = len(fixed_step_grid(0.0, duration, dt, np.array(loop.breakpoints))) - 1
     return {
-        "baseline": "numpy-rk4" + (" (switch from the left)" if breakpoints else ""),
+        "baseline": "numpy-rk4",
         "scenario": name,
         "duration": duration,
         "dt": dt,

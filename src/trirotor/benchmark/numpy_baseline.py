@@ -57,6 +57,7 @@ from trirotor.control.output_zeroing import OutputZeroing, PositionOutput
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
 from trirotor.control.relaxed_hover import RelaxedHover
 from trirotor.dynamics import RotorcraftModel
+from trirotor.steps import fixed_step_grid
 
 __all__ = [
     "ClosedLoop",
@@ -67,7 +68,6 @@ __all__ = [
     "closed_loop",
     "integrate_solve_ivp",
     "numpy_law",
-    "reference_breakpoints",
     "reference_jet",
     "rk4",
     "rotation_matrix",
@@ -299,16 +299,6 @@ def reference_jet(reference: Reference) -> Jet:
     )
 
 
-def reference_breakpoints(reference: Reference) -> tuple[float, ...]:
-    """Times where the reference (or a derivative up to the third) is discontinuous."""
-    if isinstance(reference, Switched):
-        inner = (*reference_breakpoints(reference.before), *reference_breakpoints(reference.after))
-        t = float(reference.time)
-        own = (t,) if reference.shaping == "step" else (t, t + float(reference.duration))
-        return tuple(sorted({*inner, *own}))
-    return ()
-
-
 # --------------------------------------------------------------------------- control laws
 
 
@@ -330,7 +320,7 @@ class NumpyOutputZeroing:
             raise ValueError(f"K: expected shape (3, 9), got {self.K.shape}")
         self.reference = reference
         self.jet = reference_jet(reference)
-        self.breakpoints = reference_breakpoints(reference)
+        self.breakpoints = reference.jump_times()
 
     @classmethod
     def from_jax(cls, controller: OutputZeroing) -> NumpyOutputZeroing:
@@ -394,7 +384,7 @@ class NumpyRelaxedHover:
         self.max_error = float(max_error)
         self.reference = reference
         self.jet = reference_jet(reference)
-        self.breakpoints = reference_breakpoints(reference)
+        self.breakpoints = reference.jump_times()
 
     @classmethod
     def from_jax(cls, controller: RelaxedHover) -> NumpyRelaxedHover:
@@ -493,43 +483,30 @@ def rk4(
     save_every: int = 1,
     breakpoints: Sequence[float] = (),
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Classic fixed-step RK4 in a plain Python loop; (ts, xs) every ``save_every`` steps.
+    """Classic fixed-step RK4 in a plain Python loop; (ts, xs) every ``save_every`` grid steps.
 
-    The step times are those of the reference simulator's ``solver="rk4"`` (diffrax's constant
-    step size): N = ceil((t1 - t0) / dt) steps, t_k = t0 + (t1 - t0) k / N for k >= 2, t_1 = t0 +
-    dt, t_N = t1. The last state is always saved.
-
-    Like the reference simulator, a step ending at a discontinuity of the right-hand side (a
-    reference switching at t = t_k) evaluates its last stage after the switch, an O(dt) error.
-    Times listed in ``breakpoints`` that fall on the step grid are instead approached from the
-    left (the last stage of the step ending there is evaluated just before), which keeps fourth
-    order across them; that departs from the reference simulator's results.
+    The steps are the reference simulator's (:func:`trirotor.steps.fixed_step_grid`): diffrax's
+    constant step size, with each breakpoint t_j in (t0, t1] (a jump of the right-hand side)
+    approached from the left by a step ending one ulp before it, and a one-ulp step onto it. The
+    results equal ``simulate(..., solver="rk4")`` to rounding. The last state is always saved.
     """
     t0, t1 = float(t_span[0]), float(t_span[1])
     if not (dt > 0 and t1 > t0):
         raise ValueError(f"need dt > 0 and t1 > t0, got dt={dt!r}, t_span={t_span!r}")
-    N = math.ceil((t1 - t0) / np.nextafter(dt, np.inf))
-    grid = (t1 - t0) / N
-    ends = set()  # steps ending on a breakpoint
-    for b in breakpoints:
-        k = round((b - t0) / grid)
-        if 0 < k <= N and abs(t0 + k * grid - b) <= 1e-9 * grid:
-            ends.add(k)
+    jumps = np.array(sorted(b for b in breakpoints if t0 < b <= t1), dtype=float)
+    grid = fixed_step_grid(t0, t1, dt, jumps)
+    uniform = set(fixed_step_grid(t0, t1, dt).tolist()[::save_every])
     x = np.array(x0, dtype=float)
     ts, xs = [t0], [x.copy()]
-    t = t0
-    for k in range(1, N + 1):
-        t_next = t1 if k == N else (t0 + dt if k == 1 else t0 + (t1 - t0) * (k / N))
+    for t, t_next in itertools.pairwise(grid.tolist()):
         h = t_next - t
-        t_last = np.nextafter(t_next, -np.inf) if k in ends else t_next
         k1 = rhs(t, x)
         k2 = rhs(t + 0.5 * h, x + (0.5 * h) * k1)
         k3 = rhs(t + 0.5 * h, x + (0.5 * h) * k2)
-        k4 = rhs(t_last, x + h * k3)
+        k4 = rhs(t_next, x + h * k3)
         x = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        t = t_next
-        if k % save_every == 0 or k == N:
-            ts.append(t)
+        if t_next in uniform or t_next == t1:
+            ts.append(t_next)
             xs.append(x)
     return np.array(ts), np.array(xs)
 
@@ -560,8 +537,10 @@ def integrate_solve_ivp(
     """:func:`scipy.integrate.solve_ivp` over ``t_span``, restarted at each breakpoint.
 
     A step in the reference makes the right-hand side discontinuous; restarting there is what a
-    careful scipy user does (the error controller would otherwise crawl across it). The states
-    are returned at the ``t_eval`` times reached; the wall time covers the integration only.
+    careful scipy user does (the error controller would otherwise crawl across it). A segment
+    ends one ulp before its breakpoint, so no stage evaluates the law past it, and the next
+    starts on it. The states are returned at the ``t_eval`` times reached; the wall time covers
+    the integration only.
     """
     t0, t1 = float(t_span[0]), float(t_span[1])
     t_eval = np.asarray(t_eval, dtype=float)
@@ -572,9 +551,10 @@ def integrate_solve_ivp(
     for a, b in itertools.pairwise(edges):
         upper = t_eval <= b if b == t1 else t_eval < b
         inside = t_eval[(t_eval >= a) & upper]
-        with_end = inside if len(inside) and inside[-1] == b else np.append(inside, b)
+        end = b if b == t1 else float(np.nextafter(b, -math.inf))
+        with_end = inside if len(inside) and inside[-1] == end else np.append(inside, end)
         sol = scipy.integrate.solve_ivp(
-            rhs, (a, b), x, method=method, rtol=rtol, atol=atol, t_eval=with_end
+            rhs, (a, end), x, method=method, rtol=rtol, atol=atol, t_eval=with_end
         )
         nfev += int(sol.nfev)
         ok = ok and bool(sol.success)

@@ -23,6 +23,14 @@ class Reference(eqx.Module):
     def __call__(self, t: Array) -> Float[Array, 3]:
         """The target position at time t (s)."""
 
+    def jump_times(self) -> tuple[float, ...]:
+        """Times (s) where r or one of its first three derivatives jumps (none: smooth).
+
+        Output zeroing feeds r''' forward (paper Eq. 34-35), so its torques jump there; the
+        simulators step onto these times instead of across them (:mod:`trirotor.steps`).
+        """
+        return ()
+
 
 class SetPoint(Reference):
     """A fixed target (the paper's h1, Eq. 43)."""
@@ -116,3 +124,10 @@ class Switched(Reference):
         u = jnp.clip((t - self.time) / self.duration, 0.0, 1.0)
         s = u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
         return (1.0 - s) * self.before(t) + s * self.after(t)
+
+    def jump_times(self) -> tuple[float, ...]:
+        """The switch time (r jumps), or for minimum jerk its start and end (r''' jumps there:
+        s''' = 60 at both ends), with those of ``before`` and ``after``."""
+        t = float(self.time)
+        own = (t,) if self.shaping == "step" else (t, t + float(self.duration))
+        return tuple(sorted({*self.before.jump_times(), *self.after.jump_times(), *own}))

@@ -19,6 +19,7 @@ from trirotor.fast.kernels import CompiledModel, compile_model
 from trirotor.fast.lowering import LoweredController, lower
 from trirotor.fast.parameters import parameter_vector
 from trirotor.fast.tableaus import METHODS
+from trirotor.steps import fixed_step_grid
 from trirotor.trajectory import Trajectory
 
 __all__ = ["STATUSES", "run_batch", "simulate_numba", "warm_up"]
@@ -35,7 +36,10 @@ def _clip_floor(t1: float) -> float:
     return c
 
 
-def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
+def _settings(
+    opts: Any, t0: float, t1: float, jumps: np.ndarray
+) -> tuple[Any, np.ndarray, np.ndarray]:
+    """(method, settings vector, steps: the fixed-step grid or the adaptive jump times)."""
     if opts.solver not in METHODS:
         raise ValueError(
             f"solver: {opts.solver!r} is not available with backend='numba'; use one of "
@@ -43,17 +47,15 @@ def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
         )
     method = METHODS[opts.solver]
     adaptive = opts.dt is None
-    dt = 0.0 if adaptive else float(opts.dt)
-    # diffrax's ConstantStepSize: N = ceil((t1 - t0) / nextafter(dt)) steps
-    n_fixed = 0 if adaptive else int(np.ceil((t1 - t0) / np.nextafter(dt, math.inf)))
+    steps = jumps if adaptive else fixed_step_grid(t0, t1, float(opts.dt), jumps)
     settings = np.array(
         [
-            t0, t1, dt, _clip_floor(t1), opts.rtol, opts.atol, n_fixed, opts.max_steps,
+            t0, t1, _clip_floor(t1), opts.rtol, opts.atol, opts.max_steps,
             1.0 if adaptive else 0.0, method.order,
         ],
         dtype=np.float64,
     )  # fmt: skip
-    return method, settings
+    return method, settings, np.ascontiguousarray(steps, dtype=np.float64)
 
 
 def run_batch(
@@ -67,9 +69,11 @@ def run_batch(
     opts: Any,
     t0: float,
     t1: float,
+    jumps: np.ndarray,
 ) -> dict[str, np.ndarray]:
-    """Integrate the runs; the raw kernel outputs (saved t, x, u, r, status, count, stats)."""
-    method, settings = _settings(opts, t0, t1)
+    """Integrate the runs; the raw kernel outputs (saved t, x, u, r, status, count, stats).
+    jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.steps`)."""
+    method, settings, steps = _settings(opts, t0, t1, jumps)
     N, m = x0s.shape
     n = m - 13
     slots = len(ts) + 1
@@ -89,6 +93,7 @@ def run_batch(
     kind = int(lowered.kind)
     method_args = (
         np.ascontiguousarray(ts, dtype=np.float64),
+        steps,
         int(method.code),
         method.a,
         method.b,
@@ -133,9 +138,11 @@ def simulate_numba(
     floors: Sequence[float],
     ceilings: Sequence[float],
     record: dict[str, Any],
+    jumps: np.ndarray,
 ) -> list[Trajectory]:
     """Run i simulates plants[i] under controllers[i] from x0s[i]; all share one kernel module
-    and one controller kind. floors/ceilings: the rotor-speed event limits of each run."""
+    and one controller kind. floors/ceilings: the rotor-speed event limits of each run; jumps:
+    the closed loops' jump times in (t0, t1]."""
     from trirotor.simulate import _message  # the reference simulator's wording
 
     plant = plants[0]
@@ -164,7 +171,7 @@ def simulate_numba(
         [[f, c, opts.max_position, opts.max_body_rate, opts.alpha_rcond] for f, c in zip(
             floors, ceilings, strict=True)], dtype=np.float64
     )  # fmt: skip
-    out = run_batch(kernels, lowered[0], x0s, ps, cps, limits, ts, opts, t0, t1)
+    out = run_batch(kernels, lowered[0], x0s, ps, cps, limits, ts, opts, t0, t1, jumps)
     record = {**record, "backend": "numba"}
     trajectories = []
     for i in range(len(x0s)):
@@ -222,6 +229,7 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
             opts,
             0.0,
             1e-3,
+            np.zeros(0),
         )
     kernels.rhs(x0[0], np.zeros(n), p[0], np.empty(13 + n))
     return kernels

@@ -8,10 +8,12 @@ numba compiles the whole closed loop into straight machine code and ``cache=True
 disk for the next process. On its own this module only defines functions; calling one outside
 a generated module fails on the missing names.
 
-Semantics follow :func:`trirotor.simulate.simulate` (diffrax): steps of a fixed size
-(t0 + (t1 - t0) k / N, as diffrax's ``ConstantStepSize``) or adaptive ones (its I-controller
-and first step), saving at requested times by the method's interpolant, the events
-checked at the end of every accepted step and at t0, and the state at the stop saved last.
+Semantics follow :func:`trirotor.simulate.simulate` (diffrax): fixed steps on the grid of
+:func:`trirotor.steps.fixed_step_grid` (diffrax's ``ConstantStepSize``, or its ``StepTo`` when
+the loop has jumps) or adaptive ones (its I-controller and first step, clipped at the jump
+times as its ``ClipStepSizeController`` does), saving at requested times by the method's
+interpolant, the events checked at the end of every accepted step and at t0, and the state at
+the stop saved last.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from trirotor.fast.tableaus import interpolate
 COMPLETED, ALPHA_SINGULAR, NON_FINITE, DIVERGENCE, MAX_STEPS = 0, 1, 2, 3, 4
 
 # settings vector of a run
-T0, T1, DT, CLIP, RTOL, ATOL, N_FIXED, MAX_STEP_COUNT, ADAPTIVE, ERROR_ORDER = range(10)
+T0, T1, CLIP, RTOL, ATOL, MAX_STEP_COUNT, ADAPTIVE, ERROR_ORDER = range(8)
 # limits vector of a run
 FLOOR, CEILING, MAX_POSITION, MAX_BODY_RATE, ALPHA_RCOND = range(5)
 
@@ -198,6 +200,27 @@ def _combine(
         out[j] = y[j] + acc[j]
 
 
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _after_jump(t: float, jumps: np.ndarray) -> float:
+    """diffrax's ``_bump_next_t0``: a step that ended one ulp before a jump (or on it) resumes
+    one ulp after it; NaN if t is no such time."""
+    for j in range(jumps.shape[0]):
+        if np.nextafter(t, math.inf) == jumps[j]:
+            return np.nextafter(jumps[j], math.inf)
+        if t == jumps[j]:
+            return np.nextafter(t, math.inf)
+    return math.nan
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _clip_at_jump(t0: float, t1: float, jumps: np.ndarray) -> float:
+    """t1, or one ulp before the first jump after t0 if that comes first (``_clip_t``)."""
+    for j in range(jumps.shape[0]):
+        if jumps[j] > t0:
+            return min(np.nextafter(jumps[j], -math.inf), t1)
+    return t1
+
+
 @njit(cache=True, error_model="numpy")
 def integrate(
     x0: np.ndarray,
@@ -205,6 +228,7 @@ def integrate(
     kind: int,
     cp: np.ndarray,
     ts: np.ndarray,
+    steps: np.ndarray,
     code: int,
     a: np.ndarray,
     b: np.ndarray,
@@ -218,7 +242,10 @@ def integrate(
     stats: np.ndarray,
 ) -> int:
     """Integrate one run; the saves go to out_t/out_x (unsaved slots stay inf), the final state
-    to the last slot. Returns the status code; stats = (steps, accepted, rejected)."""
+    to the last slot. Returns the status code; stats = (steps, accepted, rejected).
+
+    steps: the step ends of a fixed-step run (t0 first, t1 last), or the jump times of an
+    adaptive one."""
     m = x0.shape[0]
     n = m - 13
     n_save = ts.shape[0]
@@ -227,7 +254,6 @@ def integrate(
     adaptive = settings[ADAPTIVE] != 0.0
     rtol, atol = settings[RTOL], settings[ATOL]
     max_steps = int(settings[MAX_STEP_COUNT])
-    n_fixed = int(settings[N_FIXED])
     k = np.empty((stages, m))
     y = x0.copy()
     y_new = np.empty(m)
@@ -244,16 +270,17 @@ def integrate(
     stats[0] = stats[1] = stats[2] = 0
 
     status = event(kind, y, cp, limits, ws)
-    # The first step: dt, or for adaptive steps 0.01 s, as diffrax 0.7 takes it (its initial-step
-    # rule returns 0.01 for the wrapped terms diffeqsolve passes it).
+    # The first step: the grid's, or for adaptive steps 0.01 s, as diffrax 0.7 takes it (its
+    # initial-step rule returns 0.01 for the wrapped terms diffeqsolve passes it).
     tprev = t0
-    tnext = min(t0 + (0.01 if adaptive else settings[DT]), t1)
+    tnext = _clip_at_jump(t0, min(t0 + 0.01, t1), steps) if adaptive else steps[1]
     if fsal:
         field(kind, t0, y, p, cp, u, ws, f_first)
     done_fixed = 1
+    made_jump = False
     saved = 0
-    steps = 0
-    while status == COMPLETED and tprev < t1 and steps < max_steps:
+    taken = 0
+    while status == COMPLETED and tprev < t1 and taken < max_steps:
         h = tnext - tprev
         for i in range(stages):
             if i == 0 and fsal:
@@ -266,7 +293,7 @@ def integrate(
             for j in range(m):
                 k[i, j] = h * f[j]
         _combine(b, stages, k, y, sum_, y_new)
-        steps += 1
+        taken += 1
 
         if adaptive:  # diffrax PIDController(pcoeff=0, icoeff=1, dcoeff=0), RMS norm
             has_nan = False
@@ -291,13 +318,19 @@ def integrate(
             dt_next = h * factor
             next_t0 = tnext if keep else tprev
             next_t1 = next_t0 + dt_next
-        else:  # diffrax ConstantStepSize: t0 + (t1 - t0) k / N, the last step ending at t1
+            if steps.shape[0] > 0:  # diffrax's ClipStepSizeController(jump_ts=steps)
+                bumped = _after_jump(next_t0, steps)
+                if not math.isnan(bumped):
+                    next_t0 = bumped
+                    made_jump = made_jump or keep
+                next_t1 = _clip_at_jump(
+                    next_t0, max(np.nextafter(next_t0, math.inf), next_t1), steps
+                )
+        else:  # the grid (diffrax's ConstantStepSize or StepTo)
             keep = True
             done_fixed += 1
             next_t0 = tnext
-            next_t1 = t0 + (t1 - t0) * (float(done_fixed) / float(n_fixed))
-            if done_fixed == n_fixed:
-                next_t1 = t1
+            next_t1 = steps[min(done_fixed, steps.shape[0] - 1)]
 
         if keep:
             stats[1] += 1
@@ -320,7 +353,10 @@ def integrate(
             tnext = next_t1
         if keep:
             status = event(kind, y, cp, limits, ws)
-    stats[0] = steps
+            if made_jump and fsal:  # past a jump the last stage is not the next first one
+                field(kind, tprev, y, p, cp, u, ws, f_first)
+            made_jump = False
+    stats[0] = taken
     if status == COMPLETED and tprev < t1:
         status = MAX_STEPS
     out_t[n_save] = tprev
@@ -378,6 +414,7 @@ def simulate_one(
     kind: int,
     cp: np.ndarray,
     ts: np.ndarray,
+    steps: np.ndarray,
     code: int,
     a: np.ndarray,
     b: np.ndarray,
@@ -394,7 +431,7 @@ def simulate_one(
 ) -> tuple:
     """One run: (status, number of samples); see :func:`integrate` and :func:`finish`."""
     status = integrate(
-        x0, p, kind, cp, ts, code, a, b, e, c, fsal, settings, limits, out_t, out_x, stats
+        x0, p, kind, cp, ts, steps, code, a, b, e, c, fsal, settings, limits, out_t, out_x, stats
     )
     return status, finish(kind, cp, out_t, out_x, out_u, out_r)
 
@@ -406,6 +443,7 @@ def simulate_batch(
     kind: int,
     cps: np.ndarray,
     ts: np.ndarray,
+    steps: np.ndarray,
     code: int,
     a: np.ndarray,
     b: np.ndarray,
@@ -425,6 +463,6 @@ def simulate_batch(
     """Runs i = 0..N-1 in parallel (numba prange): x0s[i], ps[i], cps[i], limits[i]."""
     for i in prange(x0s.shape[0]):
         status[i], count[i] = simulate_one(
-            x0s[i], ps[i], kind, cps[i], ts, code, a, b, e, c, fsal, settings, limits[i],
+            x0s[i], ps[i], kind, cps[i], ts, steps, code, a, b, e, c, fsal, settings, limits[i],
             out_t[i], out_x[i], out_u[i], out_r[i], stats[i],
         )  # fmt: skip

@@ -1,0 +1,149 @@
+"""Steps at the closed loop's jumps (trirotor.steps): placement, jump times, and the order they buy.
+
+A Runge-Kutta step whose stages straddle a jump of the vector field is first-order accurate
+there; stepping onto the jump from the left restores the method's order. The order is measured
+here by halving the step, against no reference but the method itself.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from trirotor import QuaternionModel, preset
+from trirotor.analysis.equilibria import find_relative_equilibrium
+from trirotor.control import Circle, SetPoint, Spiral, Switched
+from trirotor.scenarios import load_scenario
+from trirotor.simulate import simulate
+from trirotor.steps import closed_loop_jumps, fixed_step_grid
+
+
+@pytest.mark.parametrize(
+    ("t0", "t1", "dt"), [(0.0, 1.0, 1e-3), (0.3, 2.05, 0.07), (0.0, 7.0, 1e-3)]
+)
+def test_grid_without_jumps_is_diffrax_constant_step_size(t0, t1, dt):
+    n = math.ceil((t1 - t0) / dt) + 1
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(lambda t, y, args: -y),
+        diffrax.Euler(),
+        t0=t0,
+        t1=t1,
+        dt0=dt,
+        y0=jnp.asarray(1.0),
+        saveat=diffrax.SaveAt(t0=True, steps=True),
+        stepsize_controller=diffrax.ConstantStepSize(),
+        max_steps=n,
+    )
+    ts = np.asarray(sol.ts)
+    ts = ts[np.isfinite(ts)]
+    grid = fixed_step_grid(t0, t1, dt)
+    assert len(grid) == len(ts) and grid[-1] == ts[-1] == t1
+    # the same formula, t0 + (t1 - t0) (k / N); XLA's compiled arithmetic differs by <= 2 ulp
+    np.testing.assert_array_less(np.abs(grid - ts), 2.5 * np.spacing(grid))
+
+
+def test_grid_steps_onto_each_jump_from_the_left():
+    jumps = np.array([0.2503, 0.5, 1.0])  # off the grid, on it, and at t1
+    uniform = fixed_step_grid(0.0, 1.0, 1e-3)
+    grid = fixed_step_grid(0.0, 1.0, 1e-3, jumps)
+    assert np.all(np.diff(grid) > 0) and grid[0] == 0.0 and grid[-1] == 1.0
+    for t in jumps:
+        before = np.nextafter(t, -np.inf)
+        assert t in grid and before in grid
+        assert np.searchsorted(grid, t) == np.searchsorted(grid, before) + 1  # a one-ulp step
+    extra = np.setdiff1d(grid, uniform)
+    np.testing.assert_array_equal(extra, [np.nextafter(0.2503, -1), 0.2503, np.nextafter(0.5, -1),
+                                          np.nextafter(1.0, -1)])  # fmt: skip
+    np.testing.assert_array_equal(np.setdiff1d(uniform, grid), [])
+
+
+def _third_derivative(ref):
+    return jax.jacfwd(jax.jacfwd(jax.jacfwd(ref)))
+
+
+def test_jump_times_are_where_r_or_its_first_three_derivatives_jump():
+    assert SetPoint([0.0, 0.0, 0.0]).jump_times() == ()
+    assert Spiral([0.0, 0.0, 0.0]).jump_times() == ()
+    assert Circle([0.0, 0.0, 0.0]).jump_times() == ()
+    a, b = SetPoint([0.0, 0.0, 0.0]), SetPoint([20.0, 25.0, 30.0])
+    step = Switched(Spiral([0.0, 0.0, 0.0]), b, 50.0)
+    blend = Switched(a, b, 50.0, shaping="minimum_jerk", duration=10.0)
+    assert step.jump_times() == (50.0,)
+    assert blend.jump_times() == (50.0, 60.0)
+    assert Switched(blend, step, 70.0).jump_times() == (50.0, 60.0, 70.0)
+    eps = 1e-7
+    assert np.linalg.norm(step(50.0 + eps) - step(50.0 - eps)) > 1.0
+    jerk = _third_derivative(blend)
+    for t in (50.0, 60.0):  # s''' = 60 at both ends of the blend, 0 outside
+        assert np.linalg.norm(jerk(t + eps) - jerk(t - eps)) > 0.5
+    for t in (45.0, 55.0, 65.0):  # and continuous elsewhere
+        assert np.linalg.norm(jerk(t + eps) - jerk(t - eps)) < 1e-4
+
+
+def test_closed_loop_jumps_gathers_references_and_extra_times():
+    class WithReference:
+        def __init__(self, reference):
+            self.reference = reference
+
+    a, b = SetPoint([0.0, 0.0, 0.0]), SetPoint([1.0, 0.0, 0.0])
+    controllers = [
+        WithReference(Switched(a, b, 2.0)),
+        WithReference(Switched(a, b, 0.5, shaping="minimum_jerk", duration=1.0)),
+        None,
+        lambda t, x: x,
+    ]
+    np.testing.assert_array_equal(closed_loop_jumps(controllers, 0.0, 3.0), [0.5, 1.5, 2.0])
+    np.testing.assert_array_equal(closed_loop_jumps(controllers, 0.5, 2.0), [1.5, 2.0])  # (t0, t1]
+    np.testing.assert_array_equal(closed_loop_jumps([None], 0.0, 3.0, (1.0, 1.0)), [1.0])
+    with pytest.raises(ValueError, match="jump_times: must be finite"):
+        closed_loop_jumps([None], 0.0, 3.0, (math.nan,))
+
+
+def _orders(finals):
+    """Observed orders of final states at halving steps: log2(e(h) / e(h/2)), e(h) the largest
+    change of the first 13 states (not the rotor speeds) when h is halved."""
+    errors = [float(np.abs(a - b)[:13].max()) for a, b in itertools.pairwise(finals)]
+    return [math.log2(a / b) for a, b in itertools.pairwise(errors)]
+
+
+@pytest.mark.parametrize("switch", [1.0, 1.0003])  # on every grid, and inside a step
+def test_rk4_keeps_fourth_order_across_the_reference_switch(switch):
+    """h2 output zeroing through the step to [20, 25, 30]: r and u jump at the switch."""
+    scenario = load_scenario("h2-spiral").with_overrides({"reference.switch.time": switch})
+    plant, controller, x0 = scenario.build()
+
+    def final(dt):
+        run = simulate(plant, controller, x0, (0.0, 2.0), saveat=[2.0], backend="numba",
+                       solver="rk4", dt=dt)  # fmt: skip
+        assert run.status == "completed"
+        return run.x[-1]
+
+    orders = _orders([final(dt) for dt in (4e-3, 2e-3, 1e-3, 5e-4)])
+    assert all(order > 3.5 for order in orders), orders
+
+
+def test_user_jump_times_restore_the_order_of_a_discontinuous_controller():
+    """A torque step at 0.5 s in a plain callable: first order unless its time is declared."""
+    plant = QuaternionModel(preset("paper"))
+    eq = find_relative_equilibrium(plant.airframe)
+    u_star = jnp.asarray(eq.torques)
+
+    def controller(t, x):
+        return jnp.where(t < 0.5, u_star, 1.2 * u_star)
+
+    def orders(**kwargs):
+        def final(dt):
+            run = simulate(plant, controller, eq.quaternion_state, (0.0, 1.0), saveat=[1.0],
+                           solver="rk4", dt=dt, **kwargs)  # fmt: skip
+            return run.x[-1]
+
+        return _orders([final(dt) for dt in (1e-2, 5e-3, 2.5e-3)])
+
+    assert orders(jump_times=(0.5,))[0] > 3.5
+    assert orders()[0] < 1.5
