@@ -49,7 +49,7 @@ from trirotor.dynamics import QuaternionModel
 from trirotor.rotation import quaternion_from_euler
 from trirotor.scenarios import load_scenario
 from trirotor.simulate import simulate
-from trirotor.steps import fixed_step_grid
+from trirotor.steps import closed_loop_jumps, fixed_step_grid
 
 __all__ = [
     "CLOSED_LOOP_SCENARIOS",
@@ -61,6 +61,7 @@ __all__ = [
     "open_loop_case",
     "open_loop_reference",
     "reference_trajectory",
+    "rk4_steps",
     "scenario",
     "state_errors",
 ]
@@ -143,6 +144,14 @@ def state_errors(x: np.ndarray, x_ref: np.ndarray) -> dict[str, float]:
     return errors
 
 
+def rk4_steps(name: str, duration: float, dt: float) -> int:
+    """Steps of a fixed-step run of a scenario over (0, duration): the grid with the one-ulp
+    steps onto the reference switch (:mod:`trirotor.steps`)."""
+    _, controller, _ = scenario(name)
+    jumps = closed_loop_jumps([controller], 0.0, duration)
+    return len(fixed_step_grid(0.0, duration, dt, jumps)) - 1
+
+
 def _save_every(duration: float, n_save: int, dt: float) -> int:
     every = (duration / (n_save - 1)) / dt
     if abs(every - round(every)) > 1e-9 * every:
@@ -182,7 +191,7 @@ def measure_numpy_rk4(
         breakpoints=loop.breakpoints,
     )
     wall = time.perf_counter() - start
-    steps = len(fixed_step_grid(0.0, duration, dt, np.array(loop.breakpoints))) - 1
+    steps = rk4_steps(name, duration, dt)
     return {
         "baseline": "numpy-rk4",
         "scenario": name,
@@ -282,7 +291,7 @@ def measure_reference_rk4(
     start = time.perf_counter()
     traj = run()
     wall = time.perf_counter() - start
-    steps = math.ceil(duration / np.nextafter(dt, np.inf))
+    steps = rk4_steps(name, duration, dt)
     return {
         "baseline": "reference-rk4 (JAX, diffrax)",
         "scenario": name,

@@ -4,7 +4,9 @@ Cases (issue #7):
 
 - closed loop, 100 s at 1 ms RK4 steps: ``h2-spiral`` (output zeroing on ``stable``) and
   ``relaxed-hover-move`` (relaxed-hover LQR on ``paper``); the fast path against the numpy RK4
-  loop, scipy's solve_ivp at the fast path's accuracy, and the JAX reference simulator;
+  loop, scipy's solve_ivp at the fast path's accuracy (its default method RK45 and its
+  eighth-order DOP853, both restarted at the reference switch), and the JAX reference
+  simulator; for context also the fast path's adaptive Tsit5 at that accuracy;
 - open loop from the ``paper`` preset's spinning hover (perturbed, zero motor torque), 1 s: the
   fast path's RK4 per step against MuJoCo's RK4 (thrust and drag applied each step);
 - batched closed loop: ``h2-spiral`` from many initial states, both cores;
@@ -35,7 +37,10 @@ from trirotor.benchmark import measure
 from trirotor.files import write_text_atomic
 from trirotor.simulate import simulate
 
-__all__ = ["Budget", "run_benchmarks", "to_markdown", "write_results"]
+__all__ = ["SOLVE_IVP_METHODS", "Budget", "run_benchmarks", "to_markdown", "write_results"]
+
+SOLVE_IVP_METHODS = ("RK45", "DOP853")
+"""solve_ivp's default method and its highest-order one (the fewest evaluations here)."""
 
 
 class Budget:
@@ -81,7 +86,7 @@ def fast_closed_loop(name: str, budget: Budget, n_save: int = 1001) -> dict[str,
     run()
     first = time.perf_counter() - start
     wall, traj = _best_of(budget.repeat, run)
-    steps = math.ceil(budget.duration / np.nextafter(budget.dt, np.inf))
+    steps = measure.rk4_steps(name, budget.duration, budget.dt)
     return {
         "scenario": name,
         "duration": budget.duration,
@@ -92,6 +97,36 @@ def fast_closed_loop(name: str, budget: Budget, n_save: int = 1001) -> dict[str,
         "time_per_step": wall / steps,
         "errors": measure.state_errors(traj.x[:n_save], x_ref),
     }
+
+
+def fast_adaptive(
+    name: str,
+    budget: Budget,
+    target_error: float,
+    rtols: tuple[float, ...] = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12),
+    n_save: int = 1001,
+) -> dict[str, Any]:
+    """The fast path's adaptive Tsit5 at the loosest rtol (atol = rtol) whose error is at most
+    ``target_error`` (the RK4 run's): the fast path at equal accuracy, for context. ``chosen``
+    is None if no rtol reached it."""
+    plant, controller, x0 = measure.scenario(name)
+    _, x_ref = measure.reference_trajectory(name, budget.duration, n_save)
+    ts = np.linspace(0.0, budget.duration, n_save)
+    for rtol in rtols:
+
+        def run(rtol: float = rtol):
+            return simulate(plant, controller, x0, (0.0, budget.duration), saveat=ts,
+                            solver="tsit5", rtol=rtol, atol=rtol, backend="numba")  # fmt: skip
+
+        traj = run()
+        if traj.status != "completed":
+            continue
+        errors = measure.state_errors(traj.x[:n_save], x_ref)
+        if errors["error"] <= target_error:
+            wall, _ = _best_of(budget.repeat, run)
+            return {"solver": "tsit5", "chosen": {"rtol": rtol, "wall_time": wall,
+                                                   "errors": errors}}  # fmt: skip
+    return {"solver": "tsit5", "chosen": None}
 
 
 def fast_open_loop(
@@ -272,19 +307,26 @@ def run_benchmarks(*, quick: bool = False, cache: Path | None = None) -> dict[st
     for name in measure.CLOSED_LOOP_SCENARIOS:
         fast = fast_closed_loop(name, budget)
         numpy_rk4 = measure.measure_numpy_rk4(name, duration=budget.duration, dt=budget.dt)
-        ivp = measure.measure_solve_ivp(
-            name, duration=budget.duration, target_error=fast["errors"]["error"]
-        )
+        ivp = {
+            method: measure.measure_solve_ivp(
+                name, duration=budget.duration, method=method, target_error=fast["errors"]["error"]
+            )
+            for method in SOLVE_IVP_METHODS
+        }
         jax_rk4 = measure.measure_reference_rk4(name, duration=budget.duration, dt=budget.dt)
-        chosen = ivp["chosen"]
+        adaptive = fast_adaptive(name, budget, fast["errors"]["error"])
         results["closed_loop"][name] = {
             "fast": fast,
+            "fast_adaptive": adaptive,
             "numpy_rk4": numpy_rk4,
             "solve_ivp": ivp,
             "jax_rk4": jax_rk4,
-            "speedup_vs_solve_ivp": None
-            if chosen is None
-            else chosen["wall_time"] / fast["wall_time"],
+            "speedup_vs_solve_ivp": {
+                method: None
+                if r["chosen"] is None
+                else r["chosen"]["wall_time"] / fast["wall_time"]
+                for method, r in ivp.items()
+            },
             "speedup_vs_numpy_rk4": numpy_rk4["wall_time"] / fast["wall_time"],
             "speedup_vs_jax_rk4": jax_rk4["wall_time"] / fast["wall_time"],
         }
@@ -327,12 +369,25 @@ def to_markdown(r: dict[str, Any]) -> str:
             f"| {case} | fast path (numba RK4, dt {f['dt']:g}) | {f['wall_time']:.3g} s | "
             f"{us(f['time_per_step'])} | {f['errors']['error']:.1e} | 1 |"
         )
-        ivp = c["solve_ivp"]["chosen"]
-        if ivp is not None:
+        tsit5 = c["fast_adaptive"]["chosen"]
+        if tsit5 is not None:
             lines.append(
-                f"| {case} | numpy + solve_ivp DOP853 (rtol {ivp['rtol']:g}, {ivp['nfev']} "
+                f"| {case} | fast path, adaptive (numba tsit5, rtol {tsit5['rtol']:g}) | "
+                f"{tsit5['wall_time']:.3g} s | | {tsit5['errors']['error']:.1e} | "
+                f"{f['wall_time'] / tsit5['wall_time']:.0f}x faster |"
+            )
+        for method, run in c["solve_ivp"].items():
+            ivp = run["chosen"]
+            if ivp is None:
+                lines.append(
+                    f"| {case} | numpy + solve_ivp {method}: no rtol down to "
+                    f"{run['tries'][-1]['rtol']:g} reached the fast path's error | | | | |"
+                )
+                continue
+            lines.append(
+                f"| {case} | numpy + solve_ivp {method} (rtol {ivp['rtol']:g}, {ivp['nfev']} "
                 f"evaluations) | {ivp['wall_time']:.3g} s | | {ivp['errors']['error']:.1e} | "
-                f"{c['speedup_vs_solve_ivp']:.0f}x slower |"
+                f"{c['speedup_vs_solve_ivp'][method]:.0f}x slower |"
             )
         for key, label in (("numpy_rk4", "numpy RK4 loop"), ("jax_rk4", "JAX/diffrax RK4")):
             b = c[key]
