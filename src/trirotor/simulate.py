@@ -290,11 +290,11 @@ def _check_backend(backend: str) -> None:
         raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
 
 
-def _record(opts, plant, t0, t1, settings):
+def _record(opts, plant, t0, t1, jumps, settings):
     return {
         "solver": opts.solver, "rtol": opts.rtol, "atol": opts.atol, "dt": opts.dt,
-        "t_span": [t0, t1], "reaction": plant.reaction, "rotor_drag": plant.rotor_drag,
-        "airframe": plant.airframe.name, **(settings or {}),
+        "t_span": [t0, t1], "jump_times": jumps.tolist(), "reaction": plant.reaction,
+        "rotor_drag": plant.rotor_drag, "airframe": plant.airframe.name, **(settings or {}),
     }  # fmt: skip
 
 
@@ -336,8 +336,8 @@ def simulate(
     _check_backend(backend)
     opts, plant, x0, t0, t1, ts = _prepare(model, x0, t_span, saveat, options)
     run, floor = _run(plant, controller, x0, opts)
-    record = _record(opts, plant, t0, t1, settings)
     jumps = closed_loop_jumps([controller], t0, t1, jump_times)
+    record = _record(opts, plant, t0, t1, jumps, settings)
     if backend == "numba":
         from trirotor.fast.simulate import simulate_numba
 
@@ -403,8 +403,8 @@ def simulate_ensemble(
         jax.tree.structure(p[0]) != jax.tree.structure(parts[0][0]) or p[1] != static for p in parts
     ):
         raise ValueError("models, controllers: every run must have the same structure")
-    record = _record(opts, prepared[0][1], t0, t1, settings)
     jumps = closed_loop_jumps(controllers, t0, t1, jump_times)
+    record = _record(opts, prepared[0][1], t0, t1, jumps, settings)
     if backend == "numba":
         from trirotor.fast.simulate import simulate_numba
 

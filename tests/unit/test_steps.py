@@ -122,6 +122,7 @@ def test_rk4_keeps_fourth_order_across_the_reference_switch(switch):
         run = simulate(plant, controller, x0, (0.0, 2.0), saveat=[2.0], backend="numba",
                        solver="rk4", dt=dt)  # fmt: skip
         assert run.status == "completed"
+        assert run.settings["jump_times"] == [switch]  # recorded with the run
         return run.x[-1]
 
     orders = _orders([final(dt) for dt in (4e-3, 2e-3, 1e-3, 5e-4)])
