@@ -124,7 +124,12 @@ def decoupling(
     g: Callable[[Array], Array],
     degrees: Sequence[int],
 ) -> Decoupling:
-    """Decoupling matrix and drift term for the given relative degrees (paper Eq. 35-36)."""
+    """Decoupling matrix and drift term for the given relative degrees (paper Eq. 35-36).
+
+    alpha, beta and chains are ``jax.jit``-ed: a call outside a trace compiles the nested
+    derivatives once (0.8 s for the trirotor's alpha) instead of dispatching their thousands of
+    primitives one at a time (6.5 s); inside a trace they inline as usual.
+    """
     degrees = tuple(int(r) for r in degrees)
     top = max(degrees)
     hs = lie_derivatives(h, f, top)
@@ -141,4 +146,6 @@ def decoupling(
         values = [jnp.stack([hs[k](t, x)[i] for k in range(r)]) for i, r in enumerate(degrees)]
         return jnp.concatenate(values)
 
-    return Decoupling(degrees=degrees, alpha=alpha, beta=beta, chains=chains)
+    return Decoupling(
+        degrees=degrees, alpha=jax.jit(alpha), beta=jax.jit(beta), chains=jax.jit(chains)
+    )
