@@ -242,6 +242,25 @@ def test_rk4_relaxed_hover_move_matches_reference(switch):
     assert _relative_error(fast.u, ref.u) < 1e-10
 
 
+@pytest.mark.parametrize("jumps", [(), (0.2503, 0.5, 1.0, 2.05)])  # off, on the grid, at t1
+@pytest.mark.parametrize(("t0", "t1", "dt"), [(0.0, 1.0, 1e-3), (0.3, 2.05, 0.07)])
+def test_fixed_steps_are_the_grid_of_trirotor_steps(t0, t1, dt, jumps):
+    """The kernels place fixed steps on the fly; they are fixed_step_grid's, bit for bit."""
+    from trirotor.fast import compile_model
+    from trirotor.fast.simulate import _settings
+    from trirotor.simulate import SimulationOptions
+    from trirotor.steps import fixed_step_grid
+
+    module = compile_model(QuaternionModel(preset("paper"))).module
+    _, settings = _settings(SimulationOptions(solver="rk4", dt=dt), t0, t1)
+    inside = np.array([t for t in jumps if t0 < t <= t1])
+    ends, t, done = [t0], t0, 1
+    while t < t1:
+        t, done = module._next_grid_end(t, settings, done, inside)
+        ends.append(t)
+    np.testing.assert_array_equal(ends, fixed_step_grid(t0, t1, dt, inside))
+
+
 def test_adaptive_steps_clip_at_the_switch_as_diffrax():
     """tsit5 (FSAL) ends a step one ulp before the switch and resumes one ulp after it, with its
     first stage evaluated afresh, as diffrax's ClipStepSizeController(jump_ts=...)."""

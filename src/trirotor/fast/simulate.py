@@ -19,7 +19,6 @@ from trirotor.fast.kernels import CompiledModel, compile_model
 from trirotor.fast.lowering import LoweredController, lower
 from trirotor.fast.parameters import parameter_vector
 from trirotor.fast.tableaus import METHODS
-from trirotor.steps import fixed_step_grid
 from trirotor.trajectory import Trajectory
 
 __all__ = ["STATUSES", "run_batch", "simulate_numba", "warm_up"]
@@ -36,10 +35,7 @@ def _clip_floor(t1: float) -> float:
     return c
 
 
-def _settings(
-    opts: Any, t0: float, t1: float, jumps: np.ndarray
-) -> tuple[Any, np.ndarray, np.ndarray]:
-    """(method, settings vector, steps: the fixed-step grid or the adaptive jump times)."""
+def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
     if opts.solver not in METHODS:
         raise ValueError(
             f"solver: {opts.solver!r} is not available with backend='numba'; use one of "
@@ -47,15 +43,17 @@ def _settings(
         )
     method = METHODS[opts.solver]
     adaptive = opts.dt is None
-    steps = jumps if adaptive else fixed_step_grid(t0, t1, float(opts.dt), jumps)
+    dt = 0.0 if adaptive else float(opts.dt)
+    # diffrax's ConstantStepSize: N = ceil((t1 - t0) / nextafter(dt)) steps
+    n_fixed = 0 if adaptive else int(np.ceil((t1 - t0) / np.nextafter(dt, math.inf)))
     settings = np.array(
         [
-            t0, t1, _clip_floor(t1), opts.rtol, opts.atol, opts.max_steps,
+            t0, t1, dt, _clip_floor(t1), opts.rtol, opts.atol, n_fixed, opts.max_steps,
             1.0 if adaptive else 0.0, method.order,
         ],
         dtype=np.float64,
     )  # fmt: skip
-    return method, settings, np.ascontiguousarray(steps, dtype=np.float64)
+    return method, settings
 
 
 def run_batch(
@@ -73,7 +71,7 @@ def run_batch(
 ) -> dict[str, np.ndarray]:
     """Integrate the runs; the raw kernel outputs (saved t, x, u, r, status, count, stats).
     jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.steps`)."""
-    method, settings, steps = _settings(opts, t0, t1, jumps)
+    method, settings = _settings(opts, t0, t1)
     N, m = x0s.shape
     n = m - 13
     slots = len(ts) + 1
@@ -93,7 +91,7 @@ def run_batch(
     kind = int(lowered.kind)
     method_args = (
         np.ascontiguousarray(ts, dtype=np.float64),
-        steps,
+        np.ascontiguousarray(jumps, dtype=np.float64),
         int(method.code),
         method.a,
         method.b,

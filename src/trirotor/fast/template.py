@@ -40,7 +40,7 @@ from trirotor.fast.tableaus import interpolate
 COMPLETED, ALPHA_SINGULAR, NON_FINITE, DIVERGENCE, MAX_STEPS = 0, 1, 2, 3, 4
 
 # settings vector of a run
-T0, T1, CLIP, RTOL, ATOL, MAX_STEP_COUNT, ADAPTIVE, ERROR_ORDER = range(8)
+T0, T1, DT, CLIP, RTOL, ATOL, N_FIXED, MAX_STEP_COUNT, ADAPTIVE, ERROR_ORDER = range(10)
 # limits vector of a run
 FLOOR, CEILING, MAX_POSITION, MAX_BODY_RATE, ALPHA_RCOND = range(5)
 
@@ -221,6 +221,30 @@ def _clip_at_jump(t0: float, t1: float, jumps: np.ndarray) -> float:
     return t1
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _next_grid_end(tprev: float, settings: np.ndarray, done: int, jumps: np.ndarray) -> tuple:
+    """(the first point after tprev of :func:`trirotor.steps.fixed_step_grid`, the index of the
+    first uniform point after tprev), without building the grid: the uniform points t_1 = t0 +
+    dt, t_k = t0 + (t1 - t0) (k / N), t_N = t1, and prevbefore(t_j), t_j of each jump."""
+    t0, t1, n = settings[T0], settings[T1], int(settings[N_FIXED])
+    while True:
+        if done >= n:
+            end = t1
+        elif done == 1:
+            end = t0 + settings[DT]
+        else:
+            end = t0 + (t1 - t0) * (float(done) / float(n))
+        if end > tprev or done >= n:
+            break
+        done += 1
+    for j in range(jumps.shape[0]):  # sorted: the first jump after tprev
+        if jumps[j] > tprev:
+            before = np.nextafter(jumps[j], -math.inf)
+            end = min(end, before if before > tprev else jumps[j])
+            break
+    return end, done
+
+
 @njit(cache=True, error_model="numpy")
 def integrate(
     x0: np.ndarray,
@@ -228,7 +252,7 @@ def integrate(
     kind: int,
     cp: np.ndarray,
     ts: np.ndarray,
-    steps: np.ndarray,
+    jumps: np.ndarray,
     code: int,
     a: np.ndarray,
     b: np.ndarray,
@@ -244,8 +268,7 @@ def integrate(
     """Integrate one run; the saves go to out_t/out_x (unsaved slots stay inf), the final state
     to the last slot. Returns the status code; stats = (steps, accepted, rejected).
 
-    steps: the step ends of a fixed-step run (t0 first, t1 last), or the jump times of an
-    adaptive one."""
+    jumps: the closed loop's jump times in (t0, t1], sorted (:mod:`trirotor.steps`)."""
     m = x0.shape[0]
     n = m - 13
     n_save = ts.shape[0]
@@ -273,10 +296,13 @@ def integrate(
     # The first step: the grid's, or for adaptive steps 0.01 s, as diffrax 0.7 takes it (its
     # initial-step rule returns 0.01 for the wrapped terms diffeqsolve passes it).
     tprev = t0
-    tnext = _clip_at_jump(t0, min(t0 + 0.01, t1), steps) if adaptive else steps[1]
+    done_fixed = 1
+    if adaptive:
+        tnext = _clip_at_jump(t0, min(t0 + 0.01, t1), jumps)
+    else:
+        tnext, done_fixed = _next_grid_end(t0, settings, done_fixed, jumps)
     if fsal:
         field(kind, t0, y, p, cp, u, ws, f_first)
-    done_fixed = 1
     made_jump = False
     saved = 0
     taken = 0
@@ -318,19 +344,18 @@ def integrate(
             dt_next = h * factor
             next_t0 = tnext if keep else tprev
             next_t1 = next_t0 + dt_next
-            if steps.shape[0] > 0:  # diffrax's ClipStepSizeController(jump_ts=steps)
-                bumped = _after_jump(next_t0, steps)
+            if jumps.shape[0] > 0:  # diffrax's ClipStepSizeController(jump_ts=jumps)
+                bumped = _after_jump(next_t0, jumps)
                 if not math.isnan(bumped):
                     next_t0 = bumped
                     made_jump = made_jump or keep
                 next_t1 = _clip_at_jump(
-                    next_t0, max(np.nextafter(next_t0, math.inf), next_t1), steps
+                    next_t0, max(np.nextafter(next_t0, math.inf), next_t1), jumps
                 )
-        else:  # the grid (diffrax's ConstantStepSize or StepTo)
+        else:  # the grid (diffrax's ConstantStepSize, or StepTo with the jumps)
             keep = True
-            done_fixed += 1
             next_t0 = tnext
-            next_t1 = steps[min(done_fixed, steps.shape[0] - 1)]
+            next_t1, done_fixed = _next_grid_end(tnext, settings, done_fixed, jumps)
 
         if keep:
             stats[1] += 1
@@ -414,7 +439,7 @@ def simulate_one(
     kind: int,
     cp: np.ndarray,
     ts: np.ndarray,
-    steps: np.ndarray,
+    jumps: np.ndarray,
     code: int,
     a: np.ndarray,
     b: np.ndarray,
@@ -431,7 +456,7 @@ def simulate_one(
 ) -> tuple:
     """One run: (status, number of samples); see :func:`integrate` and :func:`finish`."""
     status = integrate(
-        x0, p, kind, cp, ts, steps, code, a, b, e, c, fsal, settings, limits, out_t, out_x, stats
+        x0, p, kind, cp, ts, jumps, code, a, b, e, c, fsal, settings, limits, out_t, out_x, stats
     )
     return status, finish(kind, cp, out_t, out_x, out_u, out_r)
 
@@ -443,7 +468,7 @@ def simulate_batch(
     kind: int,
     cps: np.ndarray,
     ts: np.ndarray,
-    steps: np.ndarray,
+    jumps: np.ndarray,
     code: int,
     a: np.ndarray,
     b: np.ndarray,
@@ -463,6 +488,6 @@ def simulate_batch(
     """Runs i = 0..N-1 in parallel (numba prange): x0s[i], ps[i], cps[i], limits[i]."""
     for i in prange(x0s.shape[0]):
         status[i], count[i] = simulate_one(
-            x0s[i], ps[i], kind, cps[i], ts, steps, code, a, b, e, c, fsal, settings, limits[i],
+            x0s[i], ps[i], kind, cps[i], ts, jumps, code, a, b, e, c, fsal, settings, limits[i],
             out_t[i], out_x[i], out_u[i], out_r[i], stats[i],
         )  # fmt: skip
