@@ -12,8 +12,8 @@ evaluate the law past a jump within a step:
 - adaptive steps: diffrax's ``ClipStepSizeController(jump_ts=...)``: steps end at
   prevbefore(t_j) and resume at nextafter(t_j), and FSAL methods re-evaluate their first stage.
 
-All three implementations (the JAX reference, the numba kernels and the numpy baseline) take
-their steps from here.
+All three implementations take their steps from here: the JAX reference and the numpy baseline
+iterate :func:`fixed_step_grid`, the numba kernels place the same points on the fly.
 """
 
 from __future__ import annotations
