@@ -163,6 +163,32 @@ def test_relative_degree_alpha_singular_set_and_zero_dynamics(relative_equilibri
     assert zd.eigenvalues[-1] == 0.0
 
 
+def test_closed_loop_jacobian_equals_differences_of_the_output_zeroing_loop(relative_equilibria):
+    """A_cl (implicit-function form) against central differences of z -> F(z, -alpha^-1 beta)."""
+    import equinox as eqx
+
+    from trirotor.airframe import unnamed
+    from trirotor.analysis.zero_dynamics import zero_dynamics_jacobian
+    from trirotor.lie import decoupling
+    from trirotor.reduced import YawReducedModel
+
+    eq = relative_equilibria[("paper", "physical", "absolute")]
+    reduced = unnamed(YawReducedModel(EulerModel(preset("paper"))))
+    x = np.asarray(eq.reduced_state)
+    _, _, A_cl, _ = eqx.filter_jit(zero_dynamics_jacobian)(reduced, jnp.asarray(x), (3, 3, 3))
+    dec = decoupling(lambda t, z: z[0:3], reduced.f, reduced.g, (3, 3, 3))
+    loop = jax.jit(lambda z: reduced.F(z, jnp.linalg.solve(dec.alpha(0.0, z), -dec.beta(0.0, z))))
+    columns = []
+    for i in range(len(x)):
+        h = 1e-6 * max(abs(x[i]), 1.0)
+        e = np.zeros_like(x)
+        e[i] = h
+        columns.append((np.asarray(loop(x + e)) - np.asarray(loop(x - e))) / (2 * h))
+    differences = np.stack(columns, axis=1)
+    scale = np.abs(differences).max()
+    np.testing.assert_allclose(np.asarray(A_cl), differences, rtol=0, atol=1e-6 * scale)
+
+
 def test_zero_dynamics_map_agrees_with_pointwise_analysis(relative_equilibria):
     af = preset("paper")
     d_r, j = float(af.body_drag[0, 0]), float(af.inertia[0, 0])
