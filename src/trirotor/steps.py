@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["closed_loop_jumps", "fixed_step_grid"]
+__all__ = ["closed_loop_jumps", "fixed_step_count", "fixed_step_grid"]
 
 
 def closed_loop_jumps(
@@ -42,13 +42,18 @@ def closed_loop_jumps(
     return np.array(sorted(t for t in times if t0 < t <= t1), dtype=np.float64)
 
 
+def fixed_step_count(t0: float, t1: float, dt: float) -> int:
+    """N = ceil((t1 - t0) / nextafter(dt)): diffrax's ``ConstantStepSize`` steps over (t0, t1)."""
+    return math.ceil((t1 - t0) / np.nextafter(dt, math.inf))
+
+
 def fixed_step_grid(t0: float, t1: float, dt: float, jumps: np.ndarray = ()) -> np.ndarray:
     """Step ends of a fixed-step run, t0 first and t1 last (module doc).
 
     Without jumps these are diffrax's ``ConstantStepSize`` times: N = ceil((t1 - t0) /
     nextafter(dt)) steps, t_1 = t0 + dt, t_k = t0 + (t1 - t0) (k / N), t_N = t1.
     """
-    n = math.ceil((t1 - t0) / np.nextafter(dt, math.inf))
+    n = fixed_step_count(t0, t1, dt)
     k = np.arange(n + 1, dtype=np.float64)
     grid = t0 + (t1 - t0) * (k / n)
     grid[0], grid[-1] = t0, t1

@@ -49,7 +49,7 @@ from trirotor.dynamics import QuaternionModel
 from trirotor.rotation import quaternion_from_euler
 from trirotor.scenarios import load_scenario
 from trirotor.simulate import simulate
-from trirotor.steps import closed_loop_jumps, fixed_step_grid
+from trirotor.steps import closed_loop_jumps, fixed_step_count, fixed_step_grid
 
 __all__ = [
     "CLOSED_LOOP_SCENARIOS",
@@ -409,7 +409,7 @@ def measure_mujoco(
         start = time.perf_counter()
         _, xs = rk4(lambda t, x: vehicle.F(x, torques), x0, (0.0, duration), dt, save_every=every)
         best = min(best, time.perf_counter() - start)
-    steps = math.ceil(duration / np.nextafter(dt, np.inf))
+    steps = fixed_step_count(0.0, duration, dt)
     results["numpy_rk4"] = {
         "time_per_step": best / steps,
         "wall_time": best,

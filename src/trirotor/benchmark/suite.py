@@ -36,6 +36,7 @@ import numpy as np
 from trirotor.benchmark import measure
 from trirotor.files import write_text_atomic
 from trirotor.simulate import simulate
+from trirotor.steps import fixed_step_count
 
 __all__ = ["SOLVE_IVP_METHODS", "Budget", "run_benchmarks", "to_markdown", "write_results"]
 
@@ -159,7 +160,7 @@ def fast_open_loop(
     wall, long = _best_of(max(budget.repeat, 3), lambda: run(timed, 2, rotor_margin=1e-12))
     if long.status != "completed":
         raise RuntimeError(f"open-loop timing run stopped: {long.message}")
-    steps = math.ceil(timed / np.nextafter(budget.dt, np.inf))
+    steps = fixed_step_count(0.0, timed, budget.dt)
     return {
         "duration": duration,
         "timed_duration": timed,
@@ -217,7 +218,7 @@ def fast_batch(budget: Budget) -> dict[str, Any]:
     simulate(plant, controller, X[:2], (0.0, 0.01), saveat=2, solver="rk4", dt=budget.dt,
              backend="numba")  # fmt: skip
     wall, runs = _best_of(1, run)
-    steps = math.ceil(budget.batch_duration / np.nextafter(budget.dt, np.inf))
+    steps = fixed_step_count(0.0, budget.batch_duration, budget.dt)
     return {
         "runs": budget.batch,
         "duration": budget.batch_duration,

@@ -19,6 +19,7 @@ from trirotor.fast.kernels import CompiledModel, compile_model
 from trirotor.fast.lowering import LoweredController, lower
 from trirotor.fast.parameters import parameter_vector
 from trirotor.fast.tableaus import METHODS
+from trirotor.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
 
 __all__ = ["STATUSES", "run_batch", "simulate_numba", "warm_up"]
@@ -44,8 +45,7 @@ def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
     method = METHODS[opts.solver]
     adaptive = opts.dt is None
     dt = 0.0 if adaptive else float(opts.dt)
-    # diffrax's ConstantStepSize: N = ceil((t1 - t0) / nextafter(dt)) steps
-    n_fixed = 0 if adaptive else int(np.ceil((t1 - t0) / np.nextafter(dt, math.inf)))
+    n_fixed = 0 if adaptive else fixed_step_count(t0, t1, dt)
     settings = np.array(
         [
             t0, t1, dt, _clip_floor(t1), opts.rtol, opts.atol, n_fixed, opts.max_steps,
