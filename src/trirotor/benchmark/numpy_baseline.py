@@ -320,7 +320,6 @@ class NumpyOutputZeroing:
             raise ValueError(f"K: expected shape (3, 9), got {self.K.shape}")
         self.reference = reference
         self.jet = reference_jet(reference)
-        self.breakpoints = reference.jump_times()
 
     @classmethod
     def from_jax(cls, controller: OutputZeroing) -> NumpyOutputZeroing:
@@ -384,7 +383,6 @@ class NumpyRelaxedHover:
         self.max_error = float(max_error)
         self.reference = reference
         self.jet = reference_jet(reference)
-        self.breakpoints = reference.jump_times()
 
     @classmethod
     def from_jax(cls, controller: RelaxedHover) -> NumpyRelaxedHover:
@@ -454,7 +452,8 @@ class ClosedLoop:
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
-        return tuple(getattr(self.law, "breakpoints", ()))
+        """The law's jump times (its reference's), where the right-hand side is discontinuous."""
+        return () if self.law is None else self.law.reference.jump_times()
 
     def torques(self, t: float, x: np.ndarray) -> np.ndarray:
         if self.law is None:
