@@ -69,6 +69,20 @@ RHS_CASES = [
 ]
 
 
+def _random_state(af, rng):
+    """A state near hover speed with an unnormalised quaternion (|e| != 1 is exercised)."""
+    hover = np.sqrt(float(af.mass * af.gravity) / float(af.thrust_coefficients.sum()))
+    n = af.n_rotors
+    return np.concatenate(
+        [
+            rng.normal(size=6),
+            rng.normal(size=4),
+            rng.normal(size=3) * 5.0,
+            hover * rng.uniform(0.3, 1.5, size=n) * rng.choice([-1.0, 1.0], size=n),
+        ]
+    )
+
+
 @pytest.mark.parametrize(("name", "reaction", "rotor_drag"), RHS_CASES)
 def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
     from trirotor.fast import compile_model
@@ -78,17 +92,9 @@ def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
     kernels = compile_model(model)
     p = kernels.parameters(af)
     F = eqx.filter_jit(model.F)
-    hover = np.sqrt(float(af.mass * af.gravity) / float(af.thrust_coefficients.sum()))
     n = af.n_rotors
     for _ in range(20):
-        x = np.concatenate(
-            [
-                rng.normal(size=6),
-                rng.normal(size=4),  # not normalised: the norm-restoring term is exercised
-                rng.normal(size=3) * 5.0,
-                hover * rng.uniform(0.3, 1.5, size=n) * rng.choice([-1.0, 1.0], size=n),
-            ]
-        )
+        x = _random_state(af, rng)  # |e| != 1: the norm-restoring term is exercised
         u = rng.normal(size=n) * 1e3 * float(af.rotor_drags.max())
         ref = np.asarray(F(jnp.asarray(x), jnp.asarray(u)))
         fast = kernels.F(x, u, p)
@@ -96,6 +102,57 @@ def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
         for block in blocks:
             err = np.linalg.norm(fast[block] - ref[block])
             assert err <= 1e-12 * np.linalg.norm(ref[block]) + 1e-300, (block, fast, ref)
+
+
+@pytest.mark.parametrize(("name", "reaction", "rotor_drag"), RHS_CASES)
+def test_position_terms_equal_autodiff_lie_derivatives(name, reaction, rotor_drag, rng):
+    """acc, beta0 = L_f xi_ddot and alpha = L_g xi_ddot against jax.jvp / jacfwd of
+    QuaternionModel.F: checks the R_dot = R [omega]x identity the generator uses (any |e|) and
+    the parameter-only subexpressions it moves into the parameter vector."""
+    from trirotor.fast import compile_model
+
+    af = preset(name)
+    model = QuaternionModel(af, reaction=reaction, rotor_drag=rotor_drag)
+    kernels = compile_model(model)
+    p = kernels.parameters(af)
+    n = af.n_rotors
+    zero = jnp.zeros(n)
+
+    @jax.jit
+    def terms(x):
+        def acceleration(x):
+            return model.F(x, zero)[3:6]
+
+        beta0 = jax.jvp(acceleration, (x,), (model.F(x, zero),))[1]
+        G = jax.jacfwd(model.F, argnums=1)(x, zero)
+        return acceleration(x), beta0, jax.jacfwd(acceleration)(x) @ G
+
+    acc, beta0, alpha = np.empty(3), np.empty(3), np.empty((3, n))
+    for _ in range(10):
+        x = _random_state(af, rng)
+        kernels.module.position_terms(x, p, acc, beta0, alpha)
+        for got, ref in zip((acc, beta0, alpha), terms(jnp.asarray(x)), strict=True):
+            ref = np.asarray(ref)
+            assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max(), (got, ref)
+
+
+def test_invariants_substitute_back_to_the_programs():
+    """Hoisting only renames: every kernel expression with its derived parameters substituted is
+    the expression before, and every derived entry depends on parameters alone."""
+    import sympy as sp
+
+    from trirotor.fast.codegen import Invariants
+    from trirotor.fast.model import symbolic_model
+
+    m = symbolic_model(3, "paper", "relative")
+    invariants = Invariants("p", m.parameters)
+    exprs = [e for _, e in m.position_terms.assignments] + list(m.position_terms.outputs)
+    hoisted = [invariants.hoist(e) for e in exprs]
+    values = {s: e for s, e in invariants.derived}
+    assert len(values) > 0
+    assert all(e.free_symbols <= set(m.parameters) for e in values.values())
+    assert all(h.xreplace(values) == e for h, e in zip(hoisted, exprs, strict=True))
+    assert sum(sp.count_ops(h) for h in hoisted) < sum(sp.count_ops(e) for e in exprs)
 
 
 def test_flop_counts_and_parameter_layout():
@@ -111,6 +168,9 @@ def test_flop_counts_and_parameter_layout():
     assert len(p) == len(names) == len(kernels.module.PARAMETER_NAMES)
     assert p[names.index("m")] == pytest.approx(0.10)
     assert p[names.index("kh_2")] == pytest.approx(1.5e-7)
+    q = kernels.parameters(af)
+    assert q.shape == (kernels.n_parameters,) and len(q) > len(p)
+    np.testing.assert_array_equal(q[: len(p)], p)
     with pytest.raises(ValueError, match="rotors"):
         kernels.parameters(preset("quadrotor"))
 

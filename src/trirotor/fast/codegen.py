@@ -4,6 +4,10 @@ A kernel reads scalars from its input arrays into locals, evaluates the program'
 and the ``sympy.cse`` replacements in dependency order and writes the outputs into preallocated
 arrays; it allocates nothing, so numba compiles it to straight-line machine code. The floating
 point operation count is ``sympy.count_ops`` summed over everything evaluated, after CSE.
+
+Subexpressions of the parameters alone (``J_r^-1 A``, ``A^T J_r^-1 A`` and the like) are the
+same at every evaluation; :class:`Invariants` takes them out of the kernels into derived entries
+of the parameter vector, computed once per airframe by :func:`generate_invariants`' function.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from trirotor.fast.model import Program
 
-__all__ = ["GeneratedKernel", "generate_kernel"]
+__all__ = ["GeneratedKernel", "Invariants", "generate_invariants", "generate_kernel"]
 
 DECORATOR = '@njit(cache=True, error_model="numpy", _nrt=False)'
 
@@ -56,6 +60,55 @@ class GeneratedKernel:
     flops: int
 
 
+class Invariants:
+    """The parameter-only subexpressions of the kernels, as derived parameters.
+
+    ``array`` is the kernels' parameter argument: element i is ``parameters[i]``, element
+    ``len(parameters) + j`` the j-th derived value. A subexpression is taken out when it involves
+    at least two parameters; a number times one parameter stays in place (it would cost a load
+    for a multiplication).
+    """
+
+    def __init__(self, array: str, parameters: Sequence[sp.Symbol]):
+        self.array = array
+        self.parameters = tuple(parameters)
+        self._parameters = frozenset(parameters)
+        self._symbols: dict[sp.Expr, sp.Symbol] = {}
+
+    @property
+    def derived(self) -> list[tuple[sp.Symbol, sp.Expr]]:
+        """(symbol, expression over the parameters) of each derived entry, in array order."""
+        return [(s, e) for e, s in self._symbols.items()]
+
+    @property
+    def symbols(self) -> tuple[sp.Symbol, ...]:
+        """The symbols of the array's elements: the parameters, then the derived entries."""
+        return self.parameters + tuple(self._symbols.values())
+
+    def _invariant(self, expr: sp.Expr) -> bool:
+        return expr.free_symbols <= self._parameters
+
+    def _name(self, expr: sp.Expr) -> sp.Expr:
+        if len(expr.free_symbols) < 2:
+            return expr
+        if expr not in self._symbols:
+            self._symbols[expr] = sp.Symbol(f"q_{len(self._symbols)}", real=True)
+        return self._symbols[expr]
+
+    def hoist(self, expr: sp.Expr) -> sp.Expr:
+        """``expr`` with its largest parameter-only subexpressions replaced by derived ones."""
+        if expr.is_Atom:
+            return expr
+        if self._invariant(expr):
+            return self._name(expr)
+        if isinstance(expr, (sp.Add, sp.Mul)):
+            fixed = [a for a in expr.args if self._invariant(a)]
+            rest = [self.hoist(a) for a in expr.args if not self._invariant(a)]
+            head = self._name(expr.func(*fixed)) if fixed else expr.func.identity
+            return expr.func(head, *rest)
+        return expr.func(*(self.hoist(a) for a in expr.args))
+
+
 def _ordered(nodes: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:
     """Topological order (stable) of ``symbol = expression`` nodes."""
     defined = {s for s, _ in nodes}
@@ -82,6 +135,7 @@ def generate_kernel(
     program: Program,
     outputs: Sequence[tuple[str, Sequence[str]]],
     doc: str,
+    invariants: Invariants | None = None,
 ) -> GeneratedKernel:
     """Source of ``def name(*inputs, *outputs)`` for numba.
 
@@ -91,6 +145,8 @@ def generate_kernel(
         outputs: (array argument, index texts) pairs, consuming ``program.outputs`` in order,
             e.g. ``("out", ["0", "1", ...])`` or ``("alpha", ["0, 0", "0, 1", ...])``.
         doc: the function's docstring.
+        invariants: if given, the parameter-only subexpressions are read from its array's
+            derived entries (the input of that name then holds ``invariants.symbols``).
     """
     n_out = sum(len(indices) for _, indices in outputs)
     if n_out != len(program.outputs):
@@ -104,6 +160,9 @@ def generate_kernel(
             needed |= e.free_symbols
     kept.reverse()
     exprs = [e for _, e in kept] + [sp.sympify(o) for o in program.outputs]
+    if invariants is not None:
+        exprs = [invariants.hoist(e) for e in exprs]
+        inputs = [(a, invariants.symbols if a == invariants.array else s) for a, s in inputs]
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("w"), optimizations=None)
     body = _ordered(list(replacements) + [(s, r) for (s, _), r in zip(kept, reduced, strict=False)])
     finals = reduced[len(kept) :]
@@ -121,3 +180,26 @@ def generate_kernel(
             lines.append(f"    {array}[{index}] = {printer.doprint(finals[k])}")
             k += 1
     return GeneratedKernel(name=name, source="\n".join(lines) + "\n", flops=flops)
+
+
+def generate_invariants(name: str, invariants: Invariants, doc: str) -> str:
+    """Source of a plain Python ``def name(p)``: the parameter array with the derived entries.
+
+    It runs once per airframe, outside the kernels, so it is not compiled.
+    """
+    derived = invariants.derived
+    replacements, reduced = sp.cse(
+        [e for _, e in derived], symbols=sp.numbered_symbols("w"), optimizations=None
+    )
+    printer = _Printer({"standard": "python3", "fully_qualified_modules": True})
+    n = len(invariants.parameters)
+    lines = [f"def {name}(p):", f'    """{doc}"""', f"    q = np.empty({n + len(derived)})"]
+    lines.append(f"    q[:{n}] = p")
+    used = set().union(
+        *(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced)
+    )
+    lines += [f"    {s.name} = p[{i}]" for i, s in enumerate(invariants.parameters) if s in used]
+    lines += [f"    {s.name} = {printer.doprint(e)}" for s, e in replacements]
+    lines += [f"    q[{n + j}] = {printer.doprint(e)}" for j, e in enumerate(reduced)]
+    lines.append("    return q")
+    return "\n".join(lines) + "\n"

@@ -71,11 +71,16 @@ def _key(n_rotors: int, reaction: str, rotor_drag: str) -> str:
 
 def kernel_source(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> tuple[str, dict]:
     """(source of the kernel module, floating point operation counts of its kernels)."""
-    from trirotor.fast.codegen import generate_kernel  # sympy: only to generate
+    from trirotor.fast.codegen import (  # sympy: only to generate
+        Invariants,
+        generate_invariants,
+        generate_kernel,
+    )
     from trirotor.fast.model import symbolic_model
 
     m = symbolic_model(n_rotors, reaction, rotor_drag)
     n = n_rotors
+    invariants = Invariants("p", m.parameters)
     rhs = generate_kernel(
         "rhs",
         [("x", m.state), ("u", m.inputs), ("p", m.parameters)],
@@ -83,6 +88,7 @@ def kernel_source(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> t
         [("out", [str(i) for i in range(13 + n)])],
         f"out = F(x, u; p): quaternion-form state equations, {n} rotors, reaction={reaction!r}, "
         f"rotor_drag={rotor_drag!r} (paper Eq. 19-22).",
+        invariants,
     )
     terms = generate_kernel(
         "position_terms",
@@ -95,15 +101,23 @@ def kernel_source(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> t
         ],
         "Position output: acc = xi_ddot(x), beta0 = L_f xi_ddot, alpha = L_g xi_ddot, so "
         "y''' = beta0 - r''' + alpha u (paper Eq. 35-36).",
+        invariants,
+    )
+    derived = generate_invariants(
+        "kernel_parameters",
+        invariants,
+        "The kernels' parameter vector: p (PARAMETER_NAMES), then the parameter-only "
+        "subexpressions of the kernels (DERIVED).",
     )
     flops = {"rhs": rhs.flops, "position_terms": terms.flops}
     names = parameters.parameter_names(n)
     header = (
         "\n\n# ---------------------------------------------------------------- generated model\n"
         f"N_ROTORS = {n}\nREACTION = {reaction!r}\nROTOR_DRAG = {rotor_drag!r}\n"
-        f"PARAMETER_NAMES = {names!r}\nFLOPS = {flops!r}\n\n\n"
+        f"PARAMETER_NAMES = {names!r}\nN_PARAMETERS = {len(invariants.symbols)}\n"
+        f"DERIVED = {tuple(str(e) for _, e in invariants.derived)!r}\nFLOPS = {flops!r}\n\n\n"
     )
-    source = _read("template") + header + rhs.source + "\n\n" + terms.source
+    source = "\n\n".join([_read("template") + header + derived, rhs.source, terms.source])
     return source, flops
 
 
@@ -148,13 +162,19 @@ class CompiledModel:
         """Floating point operations of the generated kernels (sympy count_ops after CSE)."""
         return dict(self.module.FLOPS)
 
+    @property
+    def n_parameters(self) -> int:
+        """Length of the kernels' parameter vector (:meth:`parameters`)."""
+        return int(self.module.N_PARAMETERS)
+
     def parameters(self, airframe: Airframe) -> np.ndarray:
-        """The parameter vector p of ``airframe``."""
+        """The kernels' parameter vector of ``airframe``: :func:`~trirotor.fast.parameters.
+        parameter_vector`, then the parameter-only subexpressions of the kernels (``DERIVED``)."""
         if airframe.n_rotors != self.n_rotors:
             raise ValueError(
                 f"airframe: {airframe.n_rotors} rotors, the kernels are for {self.n_rotors}"
             )
-        return parameter_vector(airframe)
+        return self.module.kernel_parameters(parameter_vector(airframe))
 
     def F(self, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         """x_dot = F(x, u; p) (a convenience wrapper of :attr:`rhs`)."""

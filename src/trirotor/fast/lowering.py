@@ -26,7 +26,6 @@ from trirotor.fast.controllers import (
     parameter_layout,
 )
 from trirotor.fast.kernels import CompiledModel, compile_model
-from trirotor.fast.parameters import n_parameters, parameter_vector
 from trirotor.fast.references import REFERENCE_SIZE, encode_reference
 
 __all__ = ["LoweredController", "lower"]
@@ -107,7 +106,8 @@ def _output_zeroing_params(oz: OutputZeroing, where: str) -> tuple[QuaternionMod
             f"{where}: the numba backend's output zeroing needs relative degree (3, 3, 3) and 3 "
             f"rotors, got degrees {tuple(oz.degrees)} and {model.n_inputs} rotors"
         )
-    return model, parameter_vector(model.airframe)
+    kernels = compile_model(model.n_inputs, model.reaction, model.rotor_drag)
+    return model, kernels.parameters(model.airframe)
 
 
 def lower(controller: Any) -> LoweredController:
@@ -168,6 +168,7 @@ def _checked(lowered: LoweredController, n: int, n_params: int) -> LoweredContro
     size = parameter_layout(lowered.kind, n, n_params)[7]
     if lowered.params.shape != (size,):
         raise ValueError(f"controller: {lowered.params.shape[0]} parameters, expected {size}")
-    if n_params and n_params != n_parameters(n):
-        raise ValueError(f"controller: model parameters {n_params}, expected {n_parameters(n)}")
+    expected = lowered.kernels().n_parameters if n_params else 0
+    if n_params != expected:
+        raise ValueError(f"controller: model parameters {n_params}, expected {expected}")
     return lowered

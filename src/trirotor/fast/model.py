@@ -19,6 +19,8 @@ sympy would otherwise multiply out, so the generated code costs what hand-writte
 The output-zeroing terms of the position output h = xi - r(t) (paper Eq. 31-36) are Lie
 derivatives of that program, taken in forward mode through the intermediates:
 y'' = xi_ddot(x) - r'', y''' = L_f xi_ddot + (L_g xi_ddot) tau - r''' = beta_0 + alpha tau - r'''.
+Along the drift the rate of R(e) is given as R [omega_r]x (Eq. 19-20) instead of being
+differentiated through the quaternion formula and the norm-restoring term, which cancel to it.
 """
 
 from __future__ import annotations
@@ -76,13 +78,16 @@ def lie_derivative(
     tangent: Mapping[sp.Symbol, sp.Expr],
     prefix: str,
 ) -> Program:
-    """Forward-mode derivative of ``program`` along ``tangent`` (base symbol -> its rate).
+    """Forward-mode derivative of ``program`` along ``tangent`` (symbol -> its rate).
 
     The result's assignments are the program's followed by one rate per intermediate that
     depends on the tangent's symbols; its outputs are the rates of the program's outputs.
     d|O|/dO = sign(O) is written |O| / O, which cancels in O |O| (the thrust, Eq. 4).
+    The tangent may also give the rate of an intermediate, for an identity its expression
+    would reach only after simplification; that expression is then not differentiated.
     """
     rates: dict[sp.Symbol, sp.Expr] = {s: sp.sympify(v) for s, v in tangent.items() if v != 0}
+    given = set(tangent)
     builder = _Builder(prefix)
 
     def rate(expr: sp.Expr) -> sp.Expr:
@@ -92,6 +97,8 @@ def lie_derivative(
         return total.xreplace(signs) if signs else total
 
     for s, e in program.assignments:
+        if s in given:
+            continue
         r = rate(e)
         if r != 0:
             rates[s] = builder.let(s.name, r)
@@ -143,8 +150,8 @@ def _equations(
     n: int,
     reaction: Reaction,
     rotor_drag: RotorDrag,
-) -> tuple[list[sp.Expr], list[sp.Expr]]:
-    """(x_dot, xi_ddot) as expressions over the builder's intermediates."""
+) -> tuple[list[sp.Expr], list[sp.Expr], sp.Matrix]:
+    """(x_dot, xi_ddot, R) as expressions over the builder's intermediates."""
     xi_dot = sp.Matrix(x[3:6])
     e = sp.Matrix(x[6:10])
     w = sp.Matrix(x[10:13])
@@ -183,7 +190,7 @@ def _equations(
     )
     e_dot = E * w / 2 - (n2 - 1) * e  # Eq. 20
     rhs = [*xi_dot, *acceleration, *e_dot, *w_dot, *Omega_dot]
-    return rhs, list(acceleration)
+    return rhs, list(acceleration), R
 
 
 @functools.cache
@@ -203,14 +210,18 @@ def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> 
     tau = sp.Matrix(sp.symbols(f"u_0:{n}", real=True))
 
     b = _Builder("z_")
-    rhs, _ = _equations(b, sym, state, tau, n, reaction, rotor_drag)
+    rhs, _, _ = _equations(b, sym, state, tau, n, reaction, rotor_drag)
     rhs_program = Program(tuple(b.assignments), tuple(rhs))
 
     # Drift f(x) = F(x, 0) and input columns g_k = dF/du_k, then L_f and L_g of xi_ddot.
     b0 = _Builder("y_")
-    drift, acceleration = _equations(b0, sym, state, sp.zeros(n, 1), n, reaction, rotor_drag)
+    drift, acceleration, R = _equations(b0, sym, state, sp.zeros(n, 1), n, reaction, rotor_drag)
     base = Program(tuple(b0.assignments), tuple(acceleration))
-    along_f = lie_derivative(base, dict(zip(state, drift, strict=True)), "f_")
+    # Along the drift R_dot = R [omega_r]x (paper Eq. 19-20): R(e) is homogeneous of degree 0
+    # and e_dot is E(e) omega_r / 2 plus a multiple of e, whatever |e|.
+    R_dot = R * _skew(sp.Matrix(state[10:13]))
+    tangent = {**dict(zip(state, drift, strict=True)), **dict(zip(R, R_dot, strict=True))}
+    along_f = lie_derivative(base, tangent, "f_")
     alpha_columns = []
     for k in range(n):
         g_k = lie_derivative(rhs_program, {tau[k]: 1}, f"g{k}_").flattened()

@@ -17,7 +17,6 @@ import numpy as np
 from trirotor.dynamics import QuaternionModel
 from trirotor.fast.kernels import CompiledModel, compile_model
 from trirotor.fast.lowering import LoweredController, lower
-from trirotor.fast.parameters import parameter_vector
 from trirotor.fast.tableaus import METHODS
 from trirotor.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
@@ -162,7 +161,7 @@ def simulate_numba(
     vectors: dict[int, np.ndarray] = {}
     for p in plants:
         if id(p) not in vectors:
-            vectors[id(p)] = parameter_vector(p.airframe)
+            vectors[id(p)] = kernels.parameters(p.airframe)
     ps = np.stack([vectors[id(p)] for p in plants])
     cps = np.stack([lc.params for lc in lowered])
     limits = np.array(
@@ -211,7 +210,7 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
     x0 = np.zeros((1, 13 + n))
     x0[0, 6] = 1.0
     x0[0, 13:] = 1.0
-    p = parameter_vector(plant.airframe)[None]
+    p = kernels.parameters(plant.airframe)[None]
     limits = np.array([[0.0, math.inf, math.inf, math.inf, -math.inf]])
     opts = SimulationOptions(solver="rk4", dt=1e-3)
     for runs in (1, 2):  # the serial kernel and the parallel batch kernel

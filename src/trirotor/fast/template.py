@@ -34,7 +34,7 @@ from trirotor.fast.controllers import (
 )
 from trirotor.fast.linalg import rcond3, solve3
 from trirotor.fast.references import REFERENCE_SIZE, reference_derivatives
-from trirotor.fast.tableaus import interpolate
+from trirotor.fast.tableaus import RK4, interpolate
 
 # Status codes of a run (the reference simulator's Trajectory.status).
 COMPLETED, ALPHA_SINGULAR, NON_FINITE, DIVERGENCE, MAX_STEPS = 0, 1, 2, 3, 4
@@ -183,7 +183,7 @@ def event(kind: int, x: np.ndarray, cp: np.ndarray, limits: np.ndarray, ws: tupl
     return COMPLETED
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _combine(
     w: np.ndarray, count: int, k: np.ndarray, y: np.ndarray, acc: np.ndarray, out: np.ndarray
 ) -> None:
@@ -308,17 +308,40 @@ def integrate(
     taken = 0
     while status == COMPLETED and tprev < t1 and taken < max_steps:
         h = tnext - tprev
-        for i in range(stages):
-            if i == 0 and fsal:
-                for j in range(m):
-                    k[0, j] = h * f_first[j]
-                continue
-            _combine(a[i], i, k, y, sum_, stage)
-            ti = tnext if c[i] == 1.0 else tprev + c[i] * h
-            field(kind, ti, stage, p, cp, u, ws, f)
+        if code == RK4:  # the tableau loop below on METHODS["rk4"], its weights written out:
+            t_mid = tprev + 0.5 * h  # the same operations in the same order, less the loops
+            field(kind, tprev, y, p, cp, u, ws, f)  # over zero weights (5-10 % of a step)
             for j in range(m):
-                k[i, j] = h * f[j]
-        _combine(b, stages, k, y, sum_, y_new)
+                k[0, j] = h * f[j]
+                stage[j] = y[j] + 0.5 * k[0, j]
+            field(kind, t_mid, stage, p, cp, u, ws, f)
+            for j in range(m):
+                k[1, j] = h * f[j]
+                stage[j] = y[j] + 0.5 * k[1, j]
+            field(kind, t_mid, stage, p, cp, u, ws, f)
+            for j in range(m):
+                k[2, j] = h * f[j]
+                stage[j] = y[j] + k[2, j]
+            field(kind, tnext, stage, p, cp, u, ws, f)
+            for j in range(m):
+                k[3, j] = h * f[j]
+                acc = (1.0 / 6.0) * k[0, j]
+                acc += (1.0 / 3.0) * k[1, j]
+                acc += (1.0 / 3.0) * k[2, j]
+                acc += (1.0 / 6.0) * k[3, j]
+                y_new[j] = y[j] + acc
+        else:
+            for i in range(stages):
+                if i == 0 and fsal:
+                    for j in range(m):
+                        k[0, j] = h * f_first[j]
+                    continue
+                _combine(a[i], i, k, y, sum_, stage)
+                ti = tnext if c[i] == 1.0 else tprev + c[i] * h
+                field(kind, ti, stage, p, cp, u, ws, f)
+                for j in range(m):
+                    k[i, j] = h * f[j]
+            _combine(b, stages, k, y, sum_, y_new)
         taken += 1
 
         if adaptive:  # diffrax PIDController(pcoeff=0, icoeff=1, dcoeff=0), RMS norm
