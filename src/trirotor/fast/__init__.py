@@ -3,7 +3,8 @@
 - :func:`compile_model`: the kernel module of a rotor count and conventions, generated from the
   Newton-Euler equations (:mod:`trirotor.fast.model`) with sympy, cached on disk
   (``~/.cache/trirotor/kernels`` or ``$TRIROTOR_CACHE_DIR``) and compiled once by numba for every
-  airframe of that shape (the airframe is the run-time vector :func:`parameter_vector`).
+  airframe of that shape (the airframe is the run-time vector :func:`parameter_vector`, followed
+  by the kernels' parameter-only subexpressions: ``CompiledModel.parameters``).
 - :func:`lower`: a controller object as a kernel kind and a parameter vector.
 - :func:`simulate_numba` (what ``simulate(..., backend="numba")`` calls): RK4, Dormand-Prince 5(4)
   or Tsit5, fixed or adaptive, with the reference simulator's events, batches in parallel.

@@ -3,7 +3,8 @@
 One compiled kernel serves every airframe with the same rotor count and conventions because no
 airframe number is baked into the code: the kernels read them from p. Besides the airframe's own
 numbers p carries a few derived ones (1/m, J_r^-1, 1/J_p, r_i x a_i) so the kernels multiply
-instead of dividing or solving.
+instead of dividing or solving; the generated kernel module appends the parameter-only
+subexpressions of its kernels (``CompiledModel.parameters``, :mod:`trirotor.fast.codegen`).
 """
 
 from __future__ import annotations

@@ -308,9 +308,11 @@ def integrate(
     taken = 0
     while status == COMPLETED and tprev < t1 and taken < max_steps:
         h = tnext - tprev
-        if code == RK4:  # the tableau loop below on METHODS["rk4"], its weights written out:
-            t_mid = tprev + 0.5 * h  # the same operations in the same order, less the loops
-            field(kind, tprev, y, p, cp, u, ws, f)  # over zero weights (5-10 % of a step)
+        # RK4: the tableau loop below on METHODS["rk4"] with its weights written out, the same
+        # operations in the same order (the same bits) less the loops over zero weights.
+        if code == RK4:
+            t_mid = tprev + 0.5 * h
+            field(kind, tprev, y, p, cp, u, ws, f)
             for j in range(m):
                 k[0, j] = h * f[j]
                 stage[j] = y[j] + 0.5 * k[0, j]
