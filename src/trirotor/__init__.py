@@ -9,7 +9,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from trirotor.airframe import (  # noqa: E402
+from trirotor.model.airframe import (  # noqa: E402
     PRESETS,
     Airframe,
     AirframeError,
@@ -21,7 +21,7 @@ from trirotor.airframe import (  # noqa: E402
     resolve_airframe,
     save_airframe,
 )
-from trirotor.dynamics import (  # noqa: E402
+from trirotor.model.dynamics import (  # noqa: E402
     EulerModel,
     QuaternionModel,
     euler_state_from_quaternion_state,

@@ -14,8 +14,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from trirotor.airframe import Airframe, AirframeError, resolve_airframe
-from trirotor.dynamics import EulerModel, QuaternionModel
+from trirotor.model.airframe import Airframe, AirframeError, resolve_airframe
+from trirotor.model.dynamics import EulerModel, QuaternionModel
 
 app = typer.Typer(
     help="Nonlinear modeling, analysis and control of underactuated multirotor UAVs.",
@@ -104,7 +104,7 @@ def model(
     em, qm = EulerModel(af, **options), QuaternionModel(af, **options)
     equations = None
     if latex:
-        from trirotor.symbolic import derive_euler_model, has_trirotor_layout
+        from trirotor.model.symbolic import derive_euler_model, has_trirotor_layout
 
         layout = None if has_trirotor_layout(af) else af
         equations = derive_euler_model(layout, **options).latex()
@@ -267,8 +267,8 @@ def animate(
     speed: Annotated[float, typer.Option(help="simulated seconds per second of video")] = 1.0,
 ) -> None:
     """Make the simulation movie (paper Fig. 6) from a saved trajectory."""
-    from trirotor.animation import animate as make_movie
     from trirotor.trajectory import Trajectory
+    from trirotor.viz.animation import animate as make_movie
 
     try:
         traj = Trajectory.load(trajectory)

@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from trirotor.rotation import euler_from_quaternion
+from trirotor.model.rotation import euler_from_quaternion
 
 __all__ = ["Trajectory", "state_names"]
 

@@ -32,7 +32,7 @@ from trirotor.analysis.zero_dynamics import (
 )
 from trirotor.cli import app
 from trirotor.control import lqr
-from trirotor.rotation import rotation_matrix_from_quaternion
+from trirotor.model.rotation import rotation_matrix_from_quaternion
 
 CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
 
@@ -167,10 +167,10 @@ def test_closed_loop_jacobian_equals_differences_of_the_output_zeroing_loop(rela
     """A_cl (implicit-function form) against central differences of z -> F(z, -alpha^-1 beta)."""
     import equinox as eqx
 
-    from trirotor.airframe import unnamed
     from trirotor.analysis.zero_dynamics import zero_dynamics_jacobian
-    from trirotor.lie import decoupling
-    from trirotor.reduced import YawReducedModel
+    from trirotor.model.airframe import unnamed
+    from trirotor.model.lie import decoupling
+    from trirotor.model.reduced import YawReducedModel
 
     eq = relative_equilibria[("paper", "physical", "absolute")]
     reduced = unnamed(YawReducedModel(EulerModel(preset("paper"))))

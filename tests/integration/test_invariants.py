@@ -16,7 +16,7 @@ from trirotor import (
     preset,
     quaternion_state_from_euler_state,
 )
-from trirotor.rotation import (
+from trirotor.model.rotation import (
     rotation_matrix_from_euler,
     rotation_matrix_from_quaternion,
 )

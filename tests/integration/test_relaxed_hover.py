@@ -20,9 +20,9 @@ from trirotor.control.relaxed_hover import (
     stabilized_output_zeroing,
     tilt_from_hover,
 )
-from trirotor.rotation import quaternion_from_euler
+from trirotor.model.rotation import quaternion_from_euler
 from trirotor.scenarios import load_scenario
-from trirotor.simulate import simulate
+from trirotor.simulation import simulate
 
 DESIGNS = {"relaxed_hover": relaxed_hover, "stabilized_output_zeroing": stabilized_output_zeroing}
 

@@ -21,7 +21,7 @@ from trirotor.trajectory import Trajectory
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "test-artifacts"
 
-# Figure name -> size in inches, as drawn by trirotor.plots and the basin figure.
+# Figure name -> size in inches, as drawn by trirotor.viz.plots and the basin figure.
 FIGURES = {
     "fig3_spiral_3d": (7.5, 6.5),
     "fig4_spiral": (9, 10),

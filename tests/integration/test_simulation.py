@@ -13,9 +13,9 @@ from trirotor import QuaternionModel, preset
 from trirotor.analysis import find_relative_equilibrium
 from trirotor.cli import app
 from trirotor.control import Circle, PositionOutput, SetPoint, Spiral, Switched, output_zeroing
-from trirotor.rotation import quaternion_from_euler
+from trirotor.model.rotation import quaternion_from_euler
 from trirotor.scenarios import ScenarioError, list_scenarios, load_scenario
-from trirotor.simulate import simulate
+from trirotor.simulation import simulate
 from trirotor.trajectory import Trajectory
 
 UPRIGHT = np.array([np.pi / 4, -np.arctan(1 / np.sqrt(2)), 0.0])
@@ -218,7 +218,7 @@ def test_parameter_ensemble_equals_single_runs(stable):
     """Batched over parameters (body drag) in one compiled call."""
     import equinox as eqx
 
-    from trirotor.simulate import simulate_ensemble
+    from trirotor.simulation import simulate_ensemble
 
     af, _, _ = stable
     models, controllers, starts = [], [], []

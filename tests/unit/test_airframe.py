@@ -195,7 +195,7 @@ def _mass_axes(a):
 def test_unnamed_airframes_share_one_structure():
     """Names are labels: stripped, two airframes of one layout have equal pytree structure (one
     JAX compile), while every number is kept."""
-    from trirotor.airframe import unnamed
+    from trirotor.model.airframe import unnamed
 
     paper, stable = preset("paper"), preset("stable")
     assert jax.tree.structure(paper) != jax.tree.structure(stable)

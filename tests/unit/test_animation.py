@@ -9,8 +9,8 @@ from typer.testing import CliRunner
 
 from tests.unit.test_plots import synthetic
 from trirotor import preset
-from trirotor.animation import animate
 from trirotor.cli import app
+from trirotor.viz.animation import animate
 
 
 def test_mp4_and_gif_decode(tmp_path):

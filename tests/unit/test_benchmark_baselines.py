@@ -32,7 +32,7 @@ from trirotor.benchmark.numpy_baseline import (
     rotation_matrix,
 )
 from trirotor.control.references import Circle, SetPoint, Spiral, Switched
-from trirotor.simulate import simulate
+from trirotor.simulation import simulate
 
 CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
 
@@ -95,7 +95,7 @@ def test_numpy_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
 
 
 def test_rotation_matrix_is_that_of_the_normalised_quaternion(rng):
-    from trirotor.rotation import rotation_matrix_from_quaternion
+    from trirotor.model.rotation import rotation_matrix_from_quaternion
 
     for e in rng.normal(size=(5, 4)):
         np.testing.assert_allclose(

@@ -19,7 +19,7 @@ from trirotor import (
     preset,
     quaternion_state_from_euler_state,
 )
-from trirotor.symbolic import derive_euler_model, has_trirotor_layout
+from trirotor.model.symbolic import derive_euler_model, has_trirotor_layout
 
 CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
 

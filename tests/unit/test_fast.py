@@ -1,4 +1,5 @@
-"""The numba backend (trirotor.fast): generated kernels, laws, integrators, events, batches, cache.
+"""The numba backend (trirotor.simulation.fast): generated kernels, laws, integrators, events,
+batches, cache.
 
 Every comparison is against the reference: QuaternionModel.F, the JAX references and the diffrax
 simulator, on the same method and steps. The kernel cache of this module is a temporary folder,
@@ -23,7 +24,7 @@ from trirotor import QuaternionModel, preset
 from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.control.references import Circle, SetPoint, Spiral, Switched
 from trirotor.scenarios import load_scenario
-from trirotor.simulate import simulate, simulate_ensemble
+from trirotor.simulation import simulate, simulate_ensemble
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -85,7 +86,7 @@ def _random_state(af, rng):
 
 @pytest.mark.parametrize(("name", "reaction", "rotor_drag"), RHS_CASES)
 def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
-    from trirotor.fast import compile_model
+    from trirotor.simulation.fast import compile_model
 
     af = preset(name)
     model = QuaternionModel(af, reaction=reaction, rotor_drag=rotor_drag)
@@ -109,7 +110,7 @@ def test_position_terms_equal_autodiff_lie_derivatives(name, reaction, rotor_dra
     """acc, beta0 = L_f xi_ddot and alpha = L_g xi_ddot against jax.jvp / jacfwd of
     QuaternionModel.F: checks the R_dot = R [omega]x identity the generator uses (any |e|) and
     the parameter-only subexpressions it moves into the parameter vector."""
-    from trirotor.fast import compile_model
+    from trirotor.simulation.fast import compile_model
 
     af = preset(name)
     model = QuaternionModel(af, reaction=reaction, rotor_drag=rotor_drag)
@@ -141,8 +142,8 @@ def test_invariants_substitute_back_to_the_programs():
     the expression before, and every derived entry depends on parameters alone."""
     import sympy as sp
 
-    from trirotor.fast.codegen import Invariants
-    from trirotor.fast.model import symbolic_model
+    from trirotor.model.newton_euler import symbolic_model
+    from trirotor.simulation.fast.codegen import Invariants
 
     m = symbolic_model(3, "paper", "relative")
     invariants = Invariants("p", m.parameters)
@@ -156,7 +157,7 @@ def test_invariants_substitute_back_to_the_programs():
 
 
 def test_flop_counts_and_parameter_layout():
-    from trirotor.fast import compile_model, parameter_names, parameter_vector
+    from trirotor.simulation.fast import compile_model, parameter_names, parameter_vector
 
     kernels = compile_model(3, "physical", "absolute")
     flops = kernels.flops
@@ -188,7 +189,7 @@ REFERENCES = [
 
 @pytest.mark.parametrize("ref", REFERENCES, ids=lambda r: type(r).__name__)
 def test_reference_derivatives_equal_autodiff(ref):
-    from trirotor.fast.references import encode_reference, reference_derivatives
+    from trirotor.simulation.fast.references import encode_reference, reference_derivatives
 
     d1 = lambda t: jax.jvp(ref, (t,), (jnp.ones_like(t),))[1]  # noqa: E731
     d2 = lambda t: jax.jvp(d1, (t,), (jnp.ones_like(t),))[1]  # noqa: E731
@@ -207,7 +208,7 @@ def test_stabilized_output_zeroing_law_matches_reference(h2_spiral, rng):
     """The kernel's StabilizedOutputZeroing u(t, x) is the JAX law's (gains need no design here:
     the law is checked, not the loop)."""
     from trirotor.control.relaxed_hover import StabilizedOutputZeroing
-    from trirotor.fast import lower
+    from trirotor.simulation.fast import lower
 
     _, inner, x0 = h2_spiral
     r_star = np.concatenate([np.zeros(6), rng.normal(size=8) * 0.1])
@@ -230,7 +231,7 @@ def test_stabilized_output_zeroing_law_matches_reference(h2_spiral, rng):
 
 
 def test_lower_rejects_unsupported_controllers():
-    from trirotor.fast import lower
+    from trirotor.simulation.fast import lower
 
     with pytest.raises(ValueError, match="function is not supported by the numba backend"):
         lower(lambda t, x: x[:3])
@@ -292,7 +293,7 @@ def test_rk4_output_zeroing_spiral_matches_reference(h2_spiral):
 
 @pytest.mark.parametrize("switch", [0.5, 0.5003])  # on the grid, and inside a step
 def test_rk4_relaxed_hover_move_matches_reference(switch):
-    """The steps onto the switch (trirotor.steps) are the same in both backends."""
+    """The steps onto the switch (trirotor.simulation.steps) are the same in both backends."""
     scenario = load_scenario("relaxed-hover-move").with_overrides({"reference.switch.time": switch})
     plant, controller, x0 = scenario.build()  # the 3 m carrot is clipping after the switch
     fast, ref = _compare(plant, controller, x0, 1.0, solver="rk4", dt=1e-3)
@@ -306,10 +307,10 @@ def test_rk4_relaxed_hover_move_matches_reference(switch):
 @pytest.mark.parametrize(("t0", "t1", "dt"), [(0.0, 1.0, 1e-3), (0.3, 2.05, 0.07)])
 def test_fixed_steps_are_the_grid_of_trirotor_steps(t0, t1, dt, jumps):
     """The kernels place fixed steps on the fly; they are fixed_step_grid's, bit for bit."""
-    from trirotor.fast import compile_model
-    from trirotor.fast.simulate import _settings
-    from trirotor.simulate import SimulationOptions
-    from trirotor.steps import fixed_step_grid
+    from trirotor.simulation import SimulationOptions
+    from trirotor.simulation.fast import compile_model
+    from trirotor.simulation.fast.simulate import _settings
+    from trirotor.simulation.steps import fixed_step_grid
 
     module = compile_model(QuaternionModel(preset("paper"))).module
     _, settings = _settings(SimulationOptions(solver="rk4", dt=dt), t0, t1)
@@ -383,7 +384,7 @@ def test_batch_equals_single_runs(h2_spiral, rng):
 
 
 def test_second_process_loads_the_cached_kernels(kernel_cache):
-    from trirotor.fast import warm_up
+    from trirotor.simulation.fast import warm_up
 
     plant = QuaternionModel(preset("paper"))
     kernels = warm_up(plant)  # compiled in this process by now
@@ -392,7 +393,7 @@ def test_second_process_loads_the_cached_kernels(kernel_cache):
         """
         import json
         from trirotor import QuaternionModel, preset
-        from trirotor.fast import warm_up
+        from trirotor.simulation.fast import warm_up
         k = warm_up(QuaternionModel(preset("paper")))
         names = ("simulate_one", "simulate_batch", "rhs")
         stats = {n: getattr(k.module, n).stats for n in names}

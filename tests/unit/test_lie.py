@@ -8,8 +8,8 @@ import numpy as np
 import sympy as sp
 
 from trirotor import EulerModel, preset
-from trirotor.lie import decoupling, input_lie_derivative, lie_derivatives, relative_degree
-from trirotor.reduced import YawReducedModel
+from trirotor.model.lie import decoupling, input_lie_derivative, lie_derivatives, relative_degree
+from trirotor.model.reduced import YawReducedModel
 
 
 def test_lie_derivatives_match_sympy_with_explicit_time():

@@ -6,13 +6,14 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from trirotor import plots, preset
+from trirotor import preset
 from trirotor.analysis.controllability import controllability, yaw_free_linearization
 from trirotor.analysis.equilibria import find_equilibrium, find_relative_equilibrium
 from trirotor.analysis.stabilizability import equilibrium_set
 from trirotor.analysis.zero_dynamics import zero_dynamics_map
-from trirotor.dynamics import EulerModel
+from trirotor.model.dynamics import EulerModel
 from trirotor.trajectory import Trajectory
+from trirotor.viz import plots
 
 
 def synthetic(status="completed", n=50):

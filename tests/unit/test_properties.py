@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trirotor import Airframe, Rotor, airframe_from_toml, airframe_to_toml
-from trirotor.rotation import (
+from trirotor.model.rotation import (
     quaternion_from_euler,
     rotation_matrix_from_euler,
     rotation_matrix_from_quaternion,

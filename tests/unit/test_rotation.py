@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.rotation import (
+from trirotor.model.rotation import (
     body_rate_matrix,
     euler_from_quaternion,
     euler_rate_matrix,

@@ -1,4 +1,5 @@
-"""Steps at the closed loop's jumps (trirotor.steps): placement, jump times, and the order they buy.
+"""Steps at the closed loop's jumps (trirotor.simulation.steps): placement, jump times, and the
+order they buy.
 
 A Runge-Kutta step whose stages straddle a jump of the vector field is first-order accurate
 there; stepping onto the jump from the left restores the method's order. The order is measured
@@ -20,8 +21,8 @@ from trirotor import QuaternionModel, preset
 from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.control import Circle, SetPoint, Spiral, Switched
 from trirotor.scenarios import load_scenario
-from trirotor.simulate import simulate
-from trirotor.steps import closed_loop_jumps, fixed_step_grid
+from trirotor.simulation import simulate
+from trirotor.simulation.steps import closed_loop_jumps, fixed_step_grid
 
 
 @pytest.mark.parametrize(

@@ -3,7 +3,7 @@
 The symmetric trirotor has the paper's layout (Eq. 2), J_r = j I, D_r = d_r I and identical
 rotors. By its cyclic symmetry the upright attitude (phi = pi/4, theta = -atan(1/sqrt(2)): the body
 diagonal vertical) with equal rotor speeds is a candidate; substituting it into the Lagrangian
-equations of :mod:`trirotor.symbolic` (not the numeric model) gives the rotor speed from the
+equations of :mod:`trirotor.model.symbolic` (not the numeric model) gives the rotor speed from the
 vertical force balance, the yaw rate from the moment balance and the torque from the rotor
 equation. Setting the yaw rate to zero gives the condition on k for a non-spinning equilibrium,
 the paper's Eq. 26.
@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from trirotor.airframe import Airframe
-from trirotor.dynamics import Reaction, RotorDrag
-from trirotor.symbolic import derive_euler_model, has_trirotor_layout
+from trirotor.model.airframe import Airframe
+from trirotor.model.dynamics import Reaction, RotorDrag
+from trirotor.model.symbolic import derive_euler_model, has_trirotor_layout
 
 __all__ = [
     "PaperComparison",

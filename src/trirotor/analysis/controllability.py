@@ -18,11 +18,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.airframe import Airframe
 from trirotor.analysis.equilibria import Equilibrium
 from trirotor.analysis.scales import euler_scales
-from trirotor.dynamics import EulerModel
-from trirotor.reduced import YawReducedModel
+from trirotor.model.airframe import Airframe
+from trirotor.model.dynamics import EulerModel
+from trirotor.model.reduced import YawReducedModel
 
 __all__ = [
     "ControllabilityReport",

@@ -22,14 +22,14 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.optimize
 
-from trirotor.airframe import Airframe, unnamed
-from trirotor.dynamics import (
+from trirotor.model.airframe import Airframe, unnamed
+from trirotor.model.dynamics import (
     QuaternionModel,
     Reaction,
     RotorDrag,
     euler_state_from_quaternion_state,
 )
-from trirotor.rotation import quaternion_from_euler
+from trirotor.model.rotation import quaternion_from_euler
 
 __all__ = ["Equilibrium", "find_equilibrium", "find_relative_equilibrium", "vertical_in_body"]
 
@@ -75,7 +75,7 @@ class Equilibrium:
 
     @property
     def reduced_state(self) -> np.ndarray:
-        """State of the yaw-free model (:class:`trirotor.reduced.YawReducedModel`)."""
+        """State of the yaw-free model (:class:`trirotor.model.reduced.YawReducedModel`)."""
         x = self.euler_state
         return np.concatenate([x[0:8], x[9:]])
 

@@ -8,7 +8,6 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.airframe import Airframe
 from trirotor.analysis import closed_forms
 from trirotor.analysis.controllability import (
     ControllabilityReport,
@@ -22,7 +21,8 @@ from trirotor.analysis.equilibria import (
 )
 from trirotor.analysis.stabilizability import StabilizabilityVerdict, stabilizability
 from trirotor.analysis.zero_dynamics import ZeroDynamics, position_decoupling, zero_dynamics
-from trirotor.dynamics import EulerModel, Reaction, RotorDrag
+from trirotor.model.airframe import Airframe
+from trirotor.model.dynamics import EulerModel, Reaction, RotorDrag
 
 __all__ = ["AnalysisReport", "analyze"]
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from trirotor.airframe import Airframe
 from trirotor.analysis.equilibria import Equilibrium
+from trirotor.model.airframe import Airframe
 
 __all__ = ["euler_scales", "time_scale"]
 

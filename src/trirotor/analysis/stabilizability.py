@@ -15,10 +15,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.airframe import Airframe, Rotor
 from trirotor.analysis.equilibria import Equilibrium, find_equilibrium
 from trirotor.analysis.scales import euler_scales, time_scale
-from trirotor.dynamics import EulerModel, Reaction, RotorDrag
+from trirotor.model.airframe import Airframe, Rotor
+from trirotor.model.dynamics import EulerModel, Reaction, RotorDrag
 
 __all__ = [
     "EquilibriumSet",

@@ -19,11 +19,17 @@ import jax.numpy as jnp
 import numpy as np
 import sympy as sp
 
-from trirotor.airframe import Airframe, unnamed
 from trirotor.analysis.equilibria import Equilibrium
-from trirotor.dynamics import EulerModel, Reaction, RotorDrag
-from trirotor.lie import Decoupling, decoupling, lie_derivative, lie_derivatives, relative_degree
-from trirotor.reduced import YawReducedModel
+from trirotor.model.airframe import Airframe, unnamed
+from trirotor.model.dynamics import EulerModel, Reaction, RotorDrag
+from trirotor.model.lie import (
+    Decoupling,
+    decoupling,
+    lie_derivative,
+    lie_derivatives,
+    relative_degree,
+)
+from trirotor.model.reduced import YawReducedModel
 
 __all__ = [
     "MAP_PARAMETERS",

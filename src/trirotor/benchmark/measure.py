@@ -2,7 +2,7 @@
 
 Every figure is measured when the function is called: wall-clock time (``time.perf_counter``,
 integration only, after any compilation) and the state error against a reference trajectory of
-:func:`trirotor.simulate.simulate` with ``solver="dopri8"`` at tight tolerances (rtol = atol =
+:func:`trirotor.simulation.simulate` with ``solver="dopri8"`` at tight tolerances (rtol = atol =
 1e-12 unless told otherwise), computed once per process and cached.
 
 Errors (:func:`state_errors`) are maxima over the saved times: position (m), velocity (m/s),
@@ -37,7 +37,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.airframe import preset
 from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.benchmark.numpy_baseline import (
     NumpyVehicle,
@@ -45,11 +44,12 @@ from trirotor.benchmark.numpy_baseline import (
     integrate_solve_ivp,
     rk4,
 )
-from trirotor.dynamics import QuaternionModel
-from trirotor.rotation import quaternion_from_euler
+from trirotor.model.airframe import preset
+from trirotor.model.dynamics import QuaternionModel
+from trirotor.model.rotation import quaternion_from_euler
 from trirotor.scenarios import load_scenario
-from trirotor.simulate import simulate
-from trirotor.steps import closed_loop_jumps, fixed_step_count, fixed_step_grid
+from trirotor.simulation import simulate
+from trirotor.simulation.steps import closed_loop_jumps, fixed_step_count, fixed_step_grid
 
 __all__ = [
     "CLOSED_LOOP_SCENARIOS",
@@ -146,7 +146,7 @@ def state_errors(x: np.ndarray, x_ref: np.ndarray) -> dict[str, float]:
 
 def rk4_steps(name: str, duration: float, dt: float) -> int:
     """Steps of a fixed-step run of a scenario over (0, duration): the grid with the one-ulp
-    steps onto the reference switch (:mod:`trirotor.steps`)."""
+    steps onto the reference switch (:mod:`trirotor.simulation.steps`)."""
     _, controller, _ = scenario(name)
     jumps = closed_loop_jumps([controller], 0.0, duration)
     return len(fixed_step_grid(0.0, duration, dt, jumps)) - 1

@@ -54,8 +54,8 @@ from typing import Any, Literal
 import mujoco
 import numpy as np
 
-from trirotor.airframe import Airframe
 from trirotor.benchmark.numpy_baseline import rotation_matrix
+from trirotor.model.airframe import Airframe
 
 __all__ = ["MujocoRun", "MujocoVehicle", "frame_inertia", "mjcf", "run_open_loop"]
 

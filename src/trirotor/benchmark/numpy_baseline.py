@@ -3,7 +3,8 @@
 The vehicle (:class:`NumpyVehicle`) is the quaternion form of :class:`trirotor.QuaternionModel`
 (13 + n states ``[xi, xi_dot, e, omega_r, Omega]``, e scalar first, body to inertial, omega_r in
 body axes, Omega relative to the body), written directly from the Newton-Euler equations with the
-parameters of an :class:`~trirotor.airframe.Airframe`. With A = [a_1 ... a_n], s = Omega + A^T omega
+parameters of an :class:`~trirotor.model.airframe.Airframe`. With A = [a_1 ... a_n], s = Omega +
+A^T omega
 the absolute spin rates, F_i = h_i k_i Omega_i |Omega_i| and H = J_r omega + A J_p s:
 
     m xi_ddot     = R A F - m g e_z
@@ -52,12 +53,12 @@ from typing import Any
 import numpy as np
 import scipy.integrate
 
-from trirotor.airframe import Airframe
 from trirotor.control.output_zeroing import OutputZeroing, PositionOutput
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
 from trirotor.control.relaxed_hover import RelaxedHover
-from trirotor.dynamics import RotorcraftModel
-from trirotor.steps import fixed_step_grid
+from trirotor.model.airframe import Airframe
+from trirotor.model.dynamics import RotorcraftModel
+from trirotor.simulation.steps import fixed_step_grid
 
 __all__ = [
     "ClosedLoop",
@@ -484,7 +485,8 @@ def rk4(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Classic fixed-step RK4 in a plain Python loop; (ts, xs) every ``save_every`` grid steps.
 
-    The steps are the reference simulator's (:func:`trirotor.steps.fixed_step_grid`): diffrax's
+    The steps are the reference simulator's (:func:`trirotor.simulation.steps.fixed_step_grid`):
+    diffrax's
     constant step size, with each breakpoint t_j in (t0, t1] (a jump of the right-hand side)
     approached from the left by a step ending one ulp before it, and a one-ulp step onto it. The
     results equal ``simulate(..., solver="rk4")`` to rounding. The last state is always saved.

@@ -35,8 +35,8 @@ import numpy as np
 
 from trirotor.benchmark import measure
 from trirotor.files import write_text_atomic
-from trirotor.simulate import simulate
-from trirotor.steps import fixed_step_count
+from trirotor.simulation import simulate
+from trirotor.simulation.steps import fixed_step_count
 
 __all__ = ["SOLVE_IVP_METHODS", "Budget", "run_benchmarks", "to_markdown", "write_results"]
 
@@ -235,7 +235,7 @@ import time, sys
 start = time.perf_counter()
 from trirotor.benchmark import measure
 from trirotor.files import write_text_atomic
-from trirotor.simulate import simulate
+from trirotor.simulation import simulate
 plant, controller, x0 = measure.scenario("h2-spiral")
 ready = time.perf_counter()
 simulate(plant, controller, x0, (0.0, 0.01), saveat=2, solver="rk4", dt=1e-3, backend="numba")
@@ -282,7 +282,7 @@ def peak_flops() -> dict[str, Any]:
 
 
 def _flops() -> dict[str, int]:
-    from trirotor.fast import compile_model
+    from trirotor.simulation.fast import compile_model
 
     plant, _, _ = measure.scenario("h2-spiral")
     return compile_model(plant).flops

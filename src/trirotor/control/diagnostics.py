@@ -6,9 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from trirotor.airframe import Airframe
 from trirotor.analysis.equilibria import Equilibrium
 from trirotor.analysis.zero_dynamics import zero_dynamics
+from trirotor.model.airframe import Airframe
 from trirotor.trajectory import Trajectory
 
 __all__ = ["SafetyReport", "safety_report"]

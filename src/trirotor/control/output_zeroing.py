@@ -26,8 +26,8 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from trirotor.control.references import Reference
-from trirotor.dynamics import RotorcraftModel
-from trirotor.lie import lie_derivatives, relative_degree
+from trirotor.model.dynamics import RotorcraftModel
+from trirotor.model.lie import lie_derivatives, relative_degree
 
 __all__ = ["OutputZeroing", "PositionOutput", "chain_matrices", "output_zeroing"]
 

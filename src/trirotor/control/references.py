@@ -27,7 +27,7 @@ class Reference(eqx.Module):
         """Times (s) where r or one of its first three derivatives jumps (none: smooth).
 
         Output zeroing feeds r''' forward (paper Eq. 34-35), so its torques jump there; the
-        simulators step onto these times instead of across them (:mod:`trirotor.steps`).
+        simulators step onto these times instead of across them (:mod:`trirotor.simulation.steps`).
         """
         return ()
 

@@ -1,7 +1,8 @@
 """Controllers that fly the trirotor where output zeroing alone does not (beyond the paper).
 
 Both linearize about the spinning hover (paper Eq. 29) on the yaw-free model of
-:mod:`trirotor.reduced`, where the hover is an equilibrium and the linearization time invariant,
+:mod:`trirotor.model.reduced`, where the hover is an equilibrium and the linearization time
+invariant,
 and close the loop with an LQR (python-control, Bryson-rule weights):
 
 - :class:`RelaxedHover` (after Mueller and D'Andrea's "relaxed hover"): u = u* - K (r - r*), r the
@@ -31,9 +32,9 @@ from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium,
 from trirotor.control.lqr import LQRDesign, lqr
 from trirotor.control.output_zeroing import OutputZeroing, PositionOutput, output_zeroing
 from trirotor.control.references import Reference, SetPoint
-from trirotor.dynamics import EulerModel, QuaternionModel
-from trirotor.reduced import YawReducedModel
-from trirotor.rotation import euler_from_quaternion, euler_rate_matrix
+from trirotor.model.dynamics import EulerModel, QuaternionModel
+from trirotor.model.reduced import YawReducedModel
+from trirotor.model.rotation import euler_from_quaternion, euler_rate_matrix
 
 __all__ = [
     "BrysonLimits",

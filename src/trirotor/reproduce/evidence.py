@@ -14,17 +14,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.airframe import Airframe
 from trirotor.analysis.closed_forms import paper_equations, symmetric_parameters
 from trirotor.analysis.equilibria import Equilibrium
 from trirotor.analysis.stabilizability import random_equilibrium_airframe, stabilizability
 from trirotor.analysis.zero_dynamics import position_decoupling
 from trirotor.control.relaxed_hover import tilt_from_hover
-from trirotor.dynamics import EulerModel, QuaternionModel
-from trirotor.lie import relative_degree
-from trirotor.rotation import quaternion_from_euler
+from trirotor.model.airframe import Airframe
+from trirotor.model.dynamics import EulerModel, QuaternionModel
+from trirotor.model.lie import relative_degree
+from trirotor.model.rotation import quaternion_from_euler
 from trirotor.scenarios import Scenario, Setup
-from trirotor.simulate import simulate
+from trirotor.simulation import simulate
 from trirotor.trajectory import Trajectory
 
 __all__ = [

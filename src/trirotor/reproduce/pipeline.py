@@ -21,17 +21,17 @@ import numpy as np
 from matplotlib.figure import Figure
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from trirotor import plots
-from trirotor.airframe import preset
 from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.analysis.report import analyze
 from trirotor.analysis.stabilizability import stabilizability
 from trirotor.analysis.zero_dynamics import zero_dynamics, zero_dynamics_map
-from trirotor.animation import animate
+from trirotor.model.airframe import preset
 from trirotor.reproduce import claims, evidence
 from trirotor.reproduce.render import render_html, render_markdown
 from trirotor.scenarios import load_scenario
 from trirotor.trajectory import Trajectory
+from trirotor.viz import plots
+from trirotor.viz.animation import animate
 
 __all__ = ["Budget", "Reproduction", "reproduce"]
 
@@ -74,7 +74,8 @@ QUICK = Budget(
 
 FIGURE_DPI = 90
 BACKEND = "numba"
-"""Every closed-loop run goes through the compiled kernels (:mod:`trirotor.fast`); the tests
+"""Every closed-loop run goes through the compiled kernels (:mod:`trirotor.simulation.fast`); the
+tests
 check them against the diffrax reference simulator."""
 
 

@@ -1,7 +1,7 @@
 """Explicit Runge-Kutta tableaus and their dense output, as the reference simulator uses them.
 
 The coefficients are the float64 values of diffrax's (``Tsit5``, ``Dopri5``) and of the classic
-RK4 of :mod:`trirotor.simulate`, so a fixed-step run here takes the same steps as there. Each
+RK4 of :mod:`trirotor.simulation`, so a fixed-step run here takes the same steps as there. Each
 method saves at requested times with its own interpolant: cubic Hermite on the first and last
 stage for RK4 (diffrax's ``ThirdOrderHermitePolynomialInterpolation.from_k``), the fourth-order
 polynomial through the midpoint for Dormand-Prince 5(4) and Tsitouras' quintic for Tsit5.

@@ -1,15 +1,17 @@
 """Closed-loop simulation kernels of one vehicle model (rotor count and conventions).
 
-This file is the template of every generated kernel module: :mod:`trirotor.fast.kernels`
+This file is the template of every generated kernel module: :mod:`trirotor.simulation.fast.kernels`
 writes its source, then the model's generated ``rhs(x, u, p, out)`` and
-``position_terms(x, p, acc, beta0, alpha)`` (:mod:`trirotor.fast.model`), into one file in the
+``position_terms(x, p, acc, beta0, alpha)`` (:mod:`trirotor.model.newton_euler`), into one file in
+the
 kernel cache and imports that. Everything here calls those two by name, as module globals, so
 numba compiles the whole closed loop into straight machine code and ``cache=True`` keeps it on
 disk for the next process. On its own this module only defines functions; calling one outside
 a generated module fails on the missing names.
 
-Semantics follow :func:`trirotor.simulate.simulate` (diffrax): fixed steps on the grid of
-:func:`trirotor.steps.fixed_step_grid` (diffrax's ``ConstantStepSize``, or its ``StepTo`` when
+Semantics follow :func:`trirotor.simulation.simulate` (diffrax): fixed steps on the grid of
+:func:`trirotor.simulation.steps.fixed_step_grid` (diffrax's ``ConstantStepSize``, or its
+``StepTo`` when
 the loop has jumps) or adaptive ones (its I-controller and first step, clipped at the jump
 times as its ``ClipStepSizeController`` does), saving at requested times by the method's
 interpolant, the events checked at the end of every accepted step and at t0, and the state at
@@ -23,7 +25,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from trirotor.fast.controllers import (
+from trirotor.simulation.fast.controllers import (
     NONE,
     OUTPUT_ZEROING,
     RELAXED_HOVER,
@@ -32,9 +34,9 @@ from trirotor.fast.controllers import (
     relaxed_hover_u,
     stabilized_v,
 )
-from trirotor.fast.linalg import rcond3, solve3
-from trirotor.fast.references import REFERENCE_SIZE, reference_derivatives
-from trirotor.fast.tableaus import RK4, interpolate
+from trirotor.simulation.fast.linalg import rcond3, solve3
+from trirotor.simulation.fast.references import REFERENCE_SIZE, reference_derivatives
+from trirotor.simulation.fast.tableaus import RK4, interpolate
 
 # Status codes of a run (the reference simulator's Trajectory.status).
 COMPLETED, ALPHA_SINGULAR, NON_FINITE, DIVERGENCE, MAX_STEPS = 0, 1, 2, 3, 4
@@ -223,7 +225,8 @@ def _clip_at_jump(t0: float, t1: float, jumps: np.ndarray) -> float:
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _next_grid_end(tprev: float, settings: np.ndarray, done: int, jumps: np.ndarray) -> tuple:
-    """(the first point after tprev of :func:`trirotor.steps.fixed_step_grid`, the index of the
+    """(the first point after tprev of :func:`trirotor.simulation.steps.fixed_step_grid`, the index
+    of the
     first uniform point after tprev), without building the grid: the uniform points t_1 = t0 +
     dt, t_k = t0 + (t1 - t0) (k / N), t_N = t1, and prevbefore(t_j), t_j of each jump."""
     t0, t1, n = settings[T0], settings[T1], int(settings[N_FIXED])
@@ -268,7 +271,7 @@ def integrate(
     """Integrate one run; the saves go to out_t/out_x (unsaved slots stay inf), the final state
     to the last slot. Returns the status code; stats = (steps, accepted, rejected).
 
-    jumps: the closed loop's jump times in (t0, t1], sorted (:mod:`trirotor.steps`)."""
+    jumps: the closed loop's jump times in (t0, t1], sorted (:mod:`trirotor.simulation.steps`)."""
     m = x0.shape[0]
     n = m - 13
     n_save = ts.shape[0]

@@ -1,7 +1,9 @@
 """The model-free parts of the closed-loop laws as numba kernels, and their parameter layout.
 
-A lowered controller is a kind code and one float64 vector cp (:mod:`trirotor.fast.lowering`):
-the encoded reference first (:data:`~trirotor.fast.references.REFERENCE_SIZE` entries), then
+A lowered controller is a kind code and one float64 vector cp
+(:mod:`trirotor.simulation.fast.lowering`):
+the encoded reference first (:data:`~trirotor.simulation.fast.references.REFERENCE_SIZE` entries),
+then
 the law's gains and set points (:func:`layout`). The parts that need the vehicle model (alpha
 and beta of output zeroing) live in the generated kernel module, which calls these.
 """
@@ -13,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from trirotor.fast.references import REFERENCE_SIZE
+from trirotor.simulation.fast.references import REFERENCE_SIZE
 
 __all__ = [
     "NONE",

@@ -33,8 +33,8 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from trirotor.airframe import Airframe
-from trirotor.rotation import (
+from trirotor.model.airframe import Airframe
+from trirotor.model.rotation import (
     body_rate_matrix,
     euler_from_quaternion,
     euler_rate_matrix,

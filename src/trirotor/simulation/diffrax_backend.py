@@ -24,10 +24,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.airframe import unnamed
 from trirotor.control.output_zeroing import OutputZeroing
-from trirotor.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
-from trirotor.steps import closed_loop_jumps, fixed_step_grid
+from trirotor.model.airframe import unnamed
+from trirotor.model.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
+from trirotor.simulation.steps import closed_loop_jumps, fixed_step_grid
 from trirotor.trajectory import Trajectory
 
 __all__ = ["BACKENDS", "EVENTS", "SimulationOptions", "simulate", "simulate_ensemble"]
@@ -130,7 +130,7 @@ class _Run(eqx.Module):
 
     def solve(self, x0: jax.Array, t0: float, t1: float, ts: jax.Array, steps: jax.Array | None):
         """steps: for fixed steps the grid with the jumps (None: ConstantStepSize), for
-        adaptive ones the jump times (None: none); see :mod:`trirotor.steps`."""
+        adaptive ones the jump times (None: none); see :mod:`trirotor.simulation.steps`."""
         o = self.options
         solver = _RK4() if o.solver == "rk4" else _SOLVERS[o.solver]()
         if o.dt is not None:
@@ -322,10 +322,11 @@ def simulate(
         settings: extra entries recorded on the Trajectory (e.g. the scenario).
         backend: ``"jax"`` (diffrax, the reference) or ``"numba"``: generated CPU kernels with
             the same methods (tsit5, dopri5, rk4), events and results, batches in parallel
-            (:mod:`trirotor.fast`; controllers as ``trirotor.fast.lower`` supports them).
+            (:mod:`trirotor.simulation.fast`; controllers as ``trirotor.simulation.fast.lower``
+            supports them).
         jump_times: times (s) where ``controller`` is discontinuous, besides those of its
             ``reference`` (a switch): no step evaluates the law across one
-            (:mod:`trirotor.steps`).
+            (:mod:`trirotor.simulation.steps`).
         **options: :class:`SimulationOptions` fields (solver, rtol, atol, dt, event limits,
             progress: a progress bar for single runs of the jax backend).
 
@@ -339,7 +340,7 @@ def simulate(
     jumps = closed_loop_jumps([controller], t0, t1, jump_times)
     record = _record(opts, plant, t0, t1, jumps, settings)
     if backend == "numba":
-        from trirotor.fast.simulate import simulate_numba
+        from trirotor.simulation.fast.simulate import simulate_numba
 
         x0s = np.atleast_2d(x0)
         N, ceiling = len(x0s), float(run.rotor_ceiling)
@@ -406,7 +407,7 @@ def simulate_ensemble(
     jumps = closed_loop_jumps(controllers, t0, t1, jump_times)
     record = _record(opts, prepared[0][1], t0, t1, jumps, settings)
     if backend == "numba":
-        from trirotor.fast.simulate import simulate_numba
+        from trirotor.simulation.fast.simulate import simulate_numba
 
         plants = [p[1] for p in prepared]
         x0s = np.stack([p[2] for p in prepared])

@@ -18,7 +18,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from trirotor.dynamics import EulerModel
+from trirotor.model.dynamics import EulerModel
 
 __all__ = ["YawReducedModel"]
 

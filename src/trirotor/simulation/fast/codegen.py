@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from trirotor.fast.model import Program
+from trirotor.model.newton_euler import Program
 
 __all__ = ["GeneratedKernel", "Invariants", "generate_invariants", "generate_kernel"]
 

@@ -1,6 +1,7 @@
 """Generate, cache on disk and import the numba kernel module of a vehicle model.
 
-A kernel module is the simulation template (:mod:`trirotor.fast.template`) followed by the
+A kernel module is the simulation template (:mod:`trirotor.simulation.fast.template`) followed by
+the
 sympy-generated ``rhs`` and ``position_terms`` of one rotor count and pair of conventions. It is
 written once to the kernel cache, ``~/.cache/trirotor/kernels`` or ``$TRIROTOR_CACHE_DIR``, under
 a name carrying a hash of everything that generates it (the generator's sources, the template,
@@ -27,10 +28,10 @@ from types import ModuleType
 import numba
 import numpy as np
 
-from trirotor.airframe import Airframe
-from trirotor.dynamics import Reaction, RotorcraftModel, RotorDrag
-from trirotor.fast import parameters
-from trirotor.fast.parameters import parameter_vector
+from trirotor.model import parameters
+from trirotor.model.airframe import Airframe
+from trirotor.model.dynamics import Reaction, RotorcraftModel, RotorDrag
+from trirotor.model.parameters import parameter_vector
 
 __all__ = ["CompiledModel", "cache_dir", "compile_model", "kernel_source"]
 
@@ -38,10 +39,11 @@ GENERATOR_VERSION = 3
 _HERE = Path(__file__).parent
 # What generates a kernel module, names and imports it (numba's cache records the module's name)
 # or is compiled into it: a change to any of them is a new key.
+_MODEL = _HERE.parents[1] / "model"
 _SOURCES = (
-    "codegen", "controllers", "kernels", "linalg", "model", "parameters", "references", "tableaus",
-    "template",
+    "codegen", "controllers", "kernels", "linalg", "references", "tableaus", "template",
 )  # fmt: skip
+_MODEL_SOURCES = ("newton_euler", "parameters")
 
 
 def cache_dir() -> Path:
@@ -50,8 +52,8 @@ def cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "trirotor" / "kernels"
 
 
-def _read(name: str) -> str:
-    return (_HERE / f"{name}.py").read_text(encoding="utf-8")
+def _read(name: str, folder: Path = _HERE) -> str:
+    return (folder / f"{name}.py").read_text(encoding="utf-8")
 
 
 def _key(n_rotors: int, reaction: str, rotor_drag: str) -> str:
@@ -63,7 +65,8 @@ def _key(n_rotors: int, reaction: str, rotor_drag: str) -> str:
         "numba": numba.__version__,
         "numpy": np.__version__,
         "sympy": importlib.metadata.version("sympy"),  # not imported: a cached module needs none
-        "sources": {name: _read(name) for name in _SOURCES},
+        "sources": {name: _read(name) for name in _SOURCES}
+        | {name: _read(name, _MODEL) for name in _MODEL_SOURCES},
     }
     text = json.dumps(inputs, sort_keys=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
@@ -71,12 +74,12 @@ def _key(n_rotors: int, reaction: str, rotor_drag: str) -> str:
 
 def kernel_source(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> tuple[str, dict]:
     """(source of the kernel module, floating point operation counts of its kernels)."""
-    from trirotor.fast.codegen import (  # sympy: only to generate
+    from trirotor.model.newton_euler import symbolic_model
+    from trirotor.simulation.fast.codegen import (  # sympy: only to generate
         Invariants,
         generate_invariants,
         generate_kernel,
     )
-    from trirotor.fast.model import symbolic_model
 
     m = symbolic_model(n_rotors, reaction, rotor_drag)
     n = n_rotors
@@ -168,7 +171,7 @@ class CompiledModel:
         return int(self.module.N_PARAMETERS)
 
     def parameters(self, airframe: Airframe) -> np.ndarray:
-        """The kernels' parameter vector of ``airframe``: :func:`~trirotor.fast.parameters.
+        """The kernels' parameter vector of ``airframe``: :func:`~trirotor.model.parameters.
         parameter_vector`, then the parameter-only subexpressions of the kernels (``DERIVED``)."""
         if airframe.n_rotors != self.n_rotors:
             raise ValueError(
@@ -225,7 +228,7 @@ def compile_model(
     """The kernel module for ``model`` (or a rotor count and conventions), generated on first use.
 
     numba compiles each kernel on its first call, or loads it from its disk cache; see
-    :func:`warm_up` in :mod:`trirotor.fast.simulate` to do that ahead of time.
+    :func:`warm_up` in :mod:`trirotor.simulation.fast.simulate` to do that ahead of time.
     """
     if isinstance(model, RotorcraftModel):
         n, reaction, rotor_drag = model.n_inputs, model.reaction, model.rotor_drag

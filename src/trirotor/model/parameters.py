@@ -4,14 +4,15 @@ One compiled kernel serves every airframe with the same rotor count and conventi
 airframe number is baked into the code: the kernels read them from p. Besides the airframe's own
 numbers p carries a few derived ones (1/m, J_r^-1, 1/J_p, r_i x a_i) so the kernels multiply
 instead of dividing or solving; the generated kernel module appends the parameter-only
-subexpressions of its kernels (``CompiledModel.parameters``, :mod:`trirotor.fast.codegen`).
+subexpressions of its kernels (``CompiledModel.parameters``,
+:mod:`trirotor.simulation.fast.codegen`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from trirotor.airframe import Airframe
+from trirotor.model.airframe import Airframe
 
 __all__ = ["ROTOR_FIELDS", "SCALAR_FIELDS", "n_parameters", "parameter_names", "parameter_vector"]
 

@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from trirotor.airframe import Airframe
+from trirotor.model.airframe import Airframe
 from trirotor.trajectory import Trajectory
 
 __all__ = ["STROBE", "animate"]

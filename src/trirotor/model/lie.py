@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from trirotor.airframe import unnamed
+from trirotor.model.airframe import unnamed
 
 __all__ = [
     "Decoupling",

@@ -1,6 +1,6 @@
-"""The numba backend of :func:`trirotor.simulate.simulate`: runs and their Trajectory objects.
+"""The numba backend of :func:`trirotor.simulation.simulate`: runs and their Trajectory objects.
 
-Each run is integrated by the generated kernel module of the plant (:mod:`trirotor.fast.
+Each run is integrated by the generated kernel module of the plant (:mod:`trirotor.simulation.fast.
 kernels`), a batch in parallel over the CPU cores (numba ``prange``), with the reference
 simulator's options, events and stopping rules; the results become the same
 :class:`~trirotor.trajectory.Trajectory` objects, status and message included.
@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from trirotor.dynamics import QuaternionModel
-from trirotor.fast.kernels import CompiledModel, compile_model
-from trirotor.fast.lowering import LoweredController, lower
-from trirotor.fast.tableaus import METHODS
-from trirotor.steps import fixed_step_count
+from trirotor.model.dynamics import QuaternionModel
+from trirotor.simulation.fast.kernels import CompiledModel, compile_model
+from trirotor.simulation.fast.lowering import LoweredController, lower
+from trirotor.simulation.fast.tableaus import METHODS
+from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
 
 __all__ = ["STATUSES", "run_batch", "simulate_numba", "warm_up"]
@@ -69,7 +69,7 @@ def run_batch(
     jumps: np.ndarray,
 ) -> dict[str, np.ndarray]:
     """Integrate the runs; the raw kernel outputs (saved t, x, u, r, status, count, stats).
-    jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.steps`)."""
+    jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.simulation.steps`)."""
     method, settings = _settings(opts, t0, t1)
     N, m = x0s.shape
     n = m - 13
@@ -140,7 +140,7 @@ def simulate_numba(
     """Run i simulates plants[i] under controllers[i] from x0s[i]; all share one kernel module
     and one controller kind. floors/ceilings: the rotor-speed event limits of each run; jumps:
     the closed loops' jump times in (t0, t1]."""
-    from trirotor.simulate import _message  # the reference simulator's wording
+    from trirotor.simulation.diffrax_backend import _message  # the reference simulator's wording
 
     plant = plants[0]
     kernels = compile_model(plant)
@@ -202,7 +202,7 @@ def simulate_numba(
 def warm_up(plant: QuaternionModel) -> CompiledModel:
     """Compile (or load from the disk cache) the kernels ``plant`` runs with, every controller
     kind and method included (one machine-code function serves them all); returns them."""
-    from trirotor.simulate import SimulationOptions
+    from trirotor.simulation.diffrax_backend import SimulationOptions
 
     kernels = compile_model(plant)
     lowered = lower(None)

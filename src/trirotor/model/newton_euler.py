@@ -1,8 +1,8 @@
 """The quaternion-form state equations as a staged sympy program, for code generation.
 
-Same Newton-Euler physics as :class:`trirotor.dynamics.QuaternionModel` (paper Eq. 10-14 in
+Same Newton-Euler physics as :class:`trirotor.model.dynamics.QuaternionModel` (paper Eq. 10-14 in
 Newton-Euler form, Eq. 19-22 for the state, Eq. 20 for the norm-restoring quaternion term), with
-every airframe number a symbol of the parameter vector p (:mod:`trirotor.fast.parameters`).
+every airframe number a symbol of the parameter vector p (:mod:`trirotor.model.parameters`).
 With A = [a_1 ... a_n], s = Omega + A^T omega, F_i = k_i h_i Omega_i |Omega_i| (Eq. 4):
 
     xi_ddot    = R(e) A F / m - g e_z
@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from trirotor.dynamics import Reaction, RotorDrag
-from trirotor.fast.parameters import ROTOR_FIELDS, SCALAR_FIELDS
+from trirotor.model.dynamics import Reaction, RotorDrag
+from trirotor.model.parameters import ROTOR_FIELDS, SCALAR_FIELDS
 
 __all__ = ["Program", "SymbolicModel", "lie_derivative", "symbolic_model"]
 
@@ -115,7 +115,7 @@ class SymbolicModel:
     Attributes:
         state: the 13 + n state symbols [xi, xi_dot, e, omega_r, Omega].
         inputs: the n motor-torque symbols.
-        parameters: the symbols of p (order of :func:`~trirotor.fast.parameters.parameter_names`).
+        parameters: the symbols of p (order of :func:`~trirotor.model.parameters.parameter_names`).
         rhs: program of x_dot = F(x, u; p), 13 + n outputs.
         position_terms: program, no inputs, with outputs [xi_ddot(x) (3), beta_0 = L_f xi_ddot
             (3), alpha = L_g xi_ddot (3 x n, row major)]; y''' = beta_0 - r''' + alpha u (Eq. 35).

@@ -19,7 +19,6 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.airframe import resolve_airframe
 from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
 from trirotor.control.output_zeroing import PositionOutput, output_zeroing
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
@@ -29,9 +28,10 @@ from trirotor.control.relaxed_hover import (
     relaxed_hover,
     stabilized_output_zeroing,
 )
-from trirotor.dynamics import QuaternionModel
-from trirotor.rotation import quaternion_from_euler
-from trirotor.simulate import simulate
+from trirotor.model.airframe import resolve_airframe
+from trirotor.model.dynamics import QuaternionModel
+from trirotor.model.rotation import quaternion_from_euler
+from trirotor.simulation import simulate
 from trirotor.trajectory import Trajectory
 
 __all__ = ["Scenario", "ScenarioError", "Setup", "list_scenarios", "load_scenario"]
@@ -224,7 +224,7 @@ class Scenario:
     def run(
         self, *, progress: bool = False, backend: str = "jax", setup: Setup | None = None
     ) -> Trajectory:
-        """Simulate the scenario (``backend`` as in :func:`~trirotor.simulate.simulate`);
+        """Simulate the scenario (``backend`` as in :func:`~trirotor.simulation.simulate`);
         ``setup`` reuses a :meth:`setup` made before."""
         setup = setup or self.setup()
         model, controller, x0 = setup.model, setup.controller, setup.x0
@@ -257,7 +257,7 @@ def _validated(data: dict[str, Any], source: str) -> Scenario:
 
 
 def _shipped() -> dict[str, Path]:
-    folder = resources.files("trirotor") / "scenarios"
+    folder = resources.files("trirotor.scenarios")
     return {Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")}
 
 

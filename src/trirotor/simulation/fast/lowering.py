@@ -17,16 +17,16 @@ import numpy as np
 
 from trirotor.control.output_zeroing import OutputZeroing, PositionOutput
 from trirotor.control.relaxed_hover import RelaxedHover, StabilizedOutputZeroing
-from trirotor.dynamics import QuaternionModel
-from trirotor.fast.controllers import (
+from trirotor.model.dynamics import QuaternionModel
+from trirotor.simulation.fast.controllers import (
     NONE,
     OUTPUT_ZEROING,
     RELAXED_HOVER,
     STABILIZED_OUTPUT_ZEROING,
     parameter_layout,
 )
-from trirotor.fast.kernels import CompiledModel, compile_model
-from trirotor.fast.references import REFERENCE_SIZE, encode_reference
+from trirotor.simulation.fast.kernels import CompiledModel, compile_model
+from trirotor.simulation.fast.references import REFERENCE_SIZE, encode_reference
 
 __all__ = ["LoweredController", "lower"]
 
@@ -43,8 +43,8 @@ class LoweredController:
     """A controller as the kernels take it.
 
     Attributes:
-        kind: the kernel's law (``trirotor.fast.controllers`` codes).
-        params: cp, float64 (layout: :func:`trirotor.fast.controllers.parameter_layout`).
+        kind: the kernel's law (``trirotor.simulation.fast.controllers`` codes).
+        params: cp, float64 (layout: :func:`trirotor.simulation.fast.controllers.parameter_layout`).
         n_inputs: the torques it returns, or None (zero torque fits any plant).
         model: (n_rotors, reaction, rotor_drag) of the model inside the law (output zeroing),
             whose generated alpha/beta it needs; None if it has none.

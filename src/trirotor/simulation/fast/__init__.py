@@ -1,7 +1,7 @@
 """A fast CPU simulation path: sympy-generated numba kernels behind ``simulate(backend="numba")``.
 
 - :func:`compile_model`: the kernel module of a rotor count and conventions, generated from the
-  Newton-Euler equations (:mod:`trirotor.fast.model`) with sympy, cached on disk
+  Newton-Euler equations (:mod:`trirotor.model.newton_euler`) with sympy, cached on disk
   (``~/.cache/trirotor/kernels`` or ``$TRIROTOR_CACHE_DIR``) and compiled once by numba for every
   airframe of that shape (the airframe is the run-time vector :func:`parameter_vector`, followed
   by the kernels' parameter-only subexpressions: ``CompiledModel.parameters``).
@@ -12,10 +12,10 @@
 See docs/fast.md for the design and measured figures.
 """
 
-from trirotor.fast.kernels import CompiledModel, cache_dir, compile_model
-from trirotor.fast.lowering import LoweredController, lower
-from trirotor.fast.parameters import parameter_names, parameter_vector
-from trirotor.fast.simulate import simulate_numba, warm_up
+from trirotor.model.parameters import parameter_names, parameter_vector
+from trirotor.simulation.fast.kernels import CompiledModel, cache_dir, compile_model
+from trirotor.simulation.fast.lowering import LoweredController, lower
+from trirotor.simulation.fast.simulate import simulate_numba, warm_up
 
 __all__ = [
     "CompiledModel",

@@ -1,6 +1,6 @@
 """Symbolic twin: the Euler-angle model derived with sympy by Lagrange's method (paper Eq. 10-14).
 
-This derivation shares nothing with :mod:`trirotor.dynamics` but the paper's definitions: the
+This derivation shares nothing with :mod:`trirotor.model.dynamics` but the paper's definitions: the
 rotation matrix and T are built here from elementary rotations (Eq. 6, 8), the equations of motion
 come from the kinetic energy K (Eq. 10), potential U (Eq. 11), dissipation D (Eq. 13) and the
 generalized forces (Eq. 14), with the rotors' angles relative to the body as coordinates. The
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from trirotor.airframe import Airframe
-from trirotor.dynamics import Reaction, RotorDrag
+from trirotor.model.airframe import Airframe
+from trirotor.model.dynamics import Reaction, RotorDrag
 
 __all__ = ["LagrangianModel", "derive_euler_model", "has_trirotor_layout"]
 

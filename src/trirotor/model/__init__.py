@@ -1,0 +1,1 @@
+"""The vehicle: airframes (data), conventions, rotations and the state equations."""

@@ -1,0 +1,1 @@
+"""Figures and movies of results; they read Trajectory objects and never integrate."""
