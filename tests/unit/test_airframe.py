@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
+import re
+import tomllib
+from importlib import resources
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import tomli_w
 
 from trirotor import (
     PRESETS,
@@ -53,6 +57,58 @@ def test_toml_round_trip_is_exact(name, tmp_path):
     path = save_airframe(a, tmp_path / f"{name}.toml")
     assert load_airframe(path).to_dict() == a.to_dict()
     assert resolve_airframe(str(path)).to_dict() == a.to_dict()
+
+
+_PRESET_FILES = sorted(
+    (
+        f
+        for f in resources.files("trirotor.model").joinpath("airframes").iterdir()
+        if f.name.endswith(".toml")
+    ),
+    key=lambda f: f.name,
+)
+
+
+def test_presets_are_the_shipped_files():
+    assert sorted(f.name.removesuffix(".toml") for f in _PRESET_FILES) == sorted(PRESETS)
+
+
+def _commented(lines, i):
+    """Whether the nearest non-blank line above line i is a comment."""
+    above = [line for line in lines[:i] if line.strip()]
+    return bool(above) and above[-1].lstrip().startswith("#")
+
+
+@pytest.mark.parametrize("file", _PRESET_FILES, ids=lambda f: f.name)
+def test_shipped_preset_file_loads_round_trips_and_is_sourced(file):
+    """Each preset file validates, is exactly the schema airframe_to_toml writes (comments and
+    layout aside), round-trips bit for bit, and sources every number in a comment."""
+    name = file.name.removesuffix(".toml")
+    text = file.read_text(encoding="utf-8")
+    a = airframe_from_toml(text, source=file.name)  # the constructors validate
+    assert a.name == name
+    with resources.as_file(file) as path:
+        assert load_airframe(path).to_dict() == a.to_dict()
+    assert preset(name).to_dict() == a.to_dict()
+    # No normalisation on load (unit axes, integer handedness, key order): the file's data is
+    # what airframe_to_toml writes.
+    assert tomli_w.dumps(tomllib.loads(text)) == airframe_to_toml(a)
+    b = airframe_from_toml(airframe_to_toml(a))
+    assert b.name == a.name
+    assert jax.tree.structure(b) == jax.tree.structure(a)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+        assert np.asarray(x).tobytes() == np.asarray(y).tobytes()
+    # Provenance: a comment header, a comment above every top-level number and every rotor table.
+    lines = text.splitlines()
+    assert lines[0].startswith("#"), f"{file.name}: no comment header"
+    numeric = {"mass", "gravity", "inertia", "body_drag"}
+    keys = [i for i, line in enumerate(lines) if re.match(r"(\w+)\s*=", line)]
+    tables = [i for i, line in enumerate(lines) if line.strip() == "[[rotors]]"]
+    top = [i for i in keys if not tables or i < tables[0]]
+    assert {lines[i].split("=")[0].strip() for i in top} >= numeric
+    assert len(tables) == a.n_rotors
+    for i in [i for i in top if lines[i].split("=")[0].strip() in numeric] + tables:
+        assert _commented(lines, i), f"{file.name}:{i + 1}: no comment above {lines[i]!r}"
 
 
 def test_paper_preset_matches_table_3_and_eq_2():

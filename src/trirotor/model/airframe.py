@@ -1,4 +1,4 @@
-"""Airframe description: the rigid body and its rotors, validation, presets, TOML files.
+"""Airframe description: the rigid body and its rotors, validation, TOML files, presets.
 
 An :class:`Airframe` is a frozen JAX pytree, so ``jax.vmap`` over its parameters is free and
 variants are made with ``dataclasses.replace`` or ``eqx.tree_at``, never by mutation. Units are SI.
@@ -18,10 +18,10 @@ Conventions (paper Sec. 2, Eq. 1-4, 10, 13):
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import tomllib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -349,201 +349,26 @@ def save_airframe(airframe: Airframe, path: str | os.PathLike[str]) -> Path:
 
 # --------------------------------------------------------------------------- presets
 
+# The presets are data: one TOML file per preset in the package folder ``airframes/``, each with
+# comments that source its numbers. ``importlib.resources`` finds them in a wheel or zip as well.
+_PRESET_FOLDER = resources.files("trirotor.model").joinpath("airframes")
 
-def _paper_trirotor() -> Airframe:
-    """The skew-axis trirotor of the paper (Fig. 1-2, Eq. 2, 4, Table 3).
-
-    Layout from Eq. 2 and the text under Fig. 2: rotor 1 pushes along body y from the arm at
-    l e_x (moment about +z), rotor 2 along z from l e_y (moment about +x), rotor 3 along x from
-    l e_z (moment about +y); the three axes are mutually skew. From Table 3: m = 0.10 kg,
-    l = 0.15 m, g = 9.8 m/s^2. The paper gives nothing else; the other numbers are chosen for a
-    0.1 kg vehicle with 3.5-inch (R = 45 mm) propellers:
-
-    - k = 1.5e-7 N s^2: C_T rho pi R^4 with C_T = 0.01, rho = 1.2 kg/m^3 (paper Eq. 3); upright
-      hover then needs Omega* = sqrt(m g / (sqrt(3) k)) = 1942 rad/s (18,500 rpm).
-    - J_p = 2.0e-6 kg m^2: a 3 g propeller of 90 mm span (m L^2 / 12 = 2e-6) and motor bell.
-    - D_p = 1.8e-6 N m s: the hover drag torque P/Omega* = 3.5e-3 N m (momentum theory,
-      figure of merit 0.5, 6.9 W per rotor) divided by Omega*.
-    - J_r = 5.0e-4 I kg m^2: three 10 g motor-rotor units at 0.15 m on the body axes give
-      2 m_r l^2 = 4.5e-4 about each axis, plus the 70 g hub and arms.
-    - D_r = 5.0e-3 I N m s: rotational damping of the airframe, chiefly the in-plane (H-force)
-      drag of the rotors at 0.15 m arms. Its value sets the spin of the relative equilibrium
-      (paper Eq. 29): with these numbers the upright hover turns at about 28 rad/s.
-    """
-    l = 0.15
-    rotor = {"thrust_coefficient": 1.5e-7, "spin_inertia": 2.0e-6, "drag": 1.8e-6}
-    return Airframe(
-        mass=0.10,
-        inertia=5.0e-4 * np.eye(3),
-        body_drag=5.0e-3 * np.eye(3),
-        rotors=[
-            Rotor(position=[l, 0.0, 0.0], axis=[0.0, 1.0, 0.0], **rotor),
-            Rotor(position=[0.0, l, 0.0], axis=[0.0, 0.0, 1.0], **rotor),
-            Rotor(position=[0.0, 0.0, l], axis=[1.0, 0.0, 0.0], **rotor),
-        ],
-        gravity=9.8,
-        name="paper",
+PRESETS: tuple[str, ...] = tuple(
+    sorted(
+        f.name.removesuffix(".toml") for f in _PRESET_FOLDER.iterdir() if f.name.endswith(".toml")
     )
-
-
-def _planar_multirotor(
-    *,
-    name: str,
-    n: int,
-    arm: float,
-    first_angle_deg: float,
-    mass: float,
-    inertia: Sequence[float],
-    body_drag: float,
-    k: float,
-    spin_inertia: float,
-    drag: float,
-) -> Airframe:
-    """n rotors on a horizontal ring, axes +z, handedness alternating (counter-rotating pairs)."""
-    rotors = []
-    for i in range(n):
-        angle = math.radians(first_angle_deg + 360.0 * i / n)
-        rotors.append(
-            Rotor(
-                position=[arm * math.cos(angle), arm * math.sin(angle), 0.0],
-                axis=[0.0, 0.0, 1.0],
-                thrust_coefficient=k,
-                spin_inertia=spin_inertia,
-                drag=drag,
-                handedness=1 if i % 2 == 0 else -1,
-            )
-        )
-    return Airframe(
-        mass=mass,
-        inertia=np.diag(inertia),
-        body_drag=body_drag * np.eye(3),
-        rotors=rotors,
-        gravity=9.81,
-        name=name,
-    )
-
-
-def _quadrotor() -> Airframe:
-    """A Crazyflie 2.x-class quadrotor in X layout.
-
-    m = 0.03 kg, arm 0.046 m, k = 2.3e-8 N s^2 and the quadratic drag-torque coefficient
-    k_m = 7.8e-11 N m s^2: the Crazyflie parameter set of the RotorPy simulator. Its inertia
-    diag(1.43e-5, 1.43e-5, 2.89e-5) violates the rigid-body triangle inequality, so J is the
-    identified diag(1.395e-5, 1.436e-5, 2.173e-5) kg m^2 of Foerster's Crazyflie 2.0 system
-    identification (ETH Zurich, 2015). D_p = k_m Omega_h = 1.4e-7 N m s is the drag torque
-    linearised at hover (Omega_h = 1789 rad/s). J_p = 5e-8 kg m^2: a 0.25 g, 46 mm propeller
-    plus motor rotor. D_r = 1e-6 I N m s: small rotational damping (chosen; not measured).
-    """
-    return _planar_multirotor(
-        name="quadrotor",
-        n=4,
-        arm=0.046,
-        first_angle_deg=45.0,
-        mass=0.03,
-        inertia=(1.395e-5, 1.436e-5, 2.173e-5),
-        body_drag=1.0e-6,
-        k=2.3e-8,
-        spin_inertia=5.0e-8,
-        drag=1.4e-7,
-    )
-
-
-def _hexarotor() -> Airframe:
-    """A 1.5 kg hexarotor with 10-inch propellers on 0.275 m arms (hexa-X layout).
-
-    k = 1.0e-5 N s^2 (hover at 495 rad/s, 4,700 rpm, for 2.45 N per rotor), D_p = 8.0e-5 N m s
-    (drag torque 1.6 % of thrust times 1 m at hover, linearised), J_p = 1.0e-4 kg m^2 (a 15 g,
-    254 mm propeller and motor bell), J = diag(0.030, 0.030, 0.055) kg m^2 (six 90 g motor units
-    at 0.275 m plus the central body), D_r = 1e-3 I N m s (chosen; small). Typical published
-    values for this class; chosen, not measured.
-    """
-    return _planar_multirotor(
-        name="hexarotor",
-        n=6,
-        arm=0.275,
-        first_angle_deg=30.0,
-        mass=1.5,
-        inertia=(0.030, 0.030, 0.055),
-        body_drag=1.0e-3,
-        k=1.0e-5,
-        spin_inertia=1.0e-4,
-        drag=8.0e-5,
-    )
-
-
-def _balanced_trirotor() -> Airframe:
-    """The paper's trirotor with the rotor drag that makes a non-spinning hover possible.
-
-    Identical to ``paper`` except D_p = l sqrt(k m g / sqrt(3)) = l k Omega* = 4.37e-5 N m s, the
-    condition (physical convention, derived in ``trirotor.analysis.closed_forms``; the paper's
-    Eq. 26 is the same condition in its own convention) under which each rotor's drag torque
-    cancels its arm moment at hover. That is 24 times the aerodynamic estimate of ``paper``: a
-    torque-to-thrust ratio of l = 0.15 m where propellers give 0.01-0.02 m, so it would take
-    deliberately draggy rotors (e.g. high-solidity blades or drag vanes). With it the true
-    equilibrium exists, the case Theorem 1's proof considers.
-    """
-    base = _paper_trirotor()
-    k, m, g = 1.5e-7, 0.10, 9.8
-    drag = 0.15 * math.sqrt(k * m * g / math.sqrt(3.0))
-    rotors = [
-        Rotor(
-            position=r.position,
-            axis=r.axis,
-            thrust_coefficient=r.thrust_coefficient,
-            spin_inertia=r.spin_inertia,
-            drag=drag,
-        )
-        for r in base.rotors
-    ]
-    return Airframe(
-        mass=m,
-        inertia=base.inertia,
-        body_drag=base.body_drag,
-        rotors=rotors,
-        gravity=g,
-        name="balanced",
-    )
-
-
-def _stable_trirotor() -> Airframe:
-    """The paper's trirotor with three times the body rotational drag: D_r = 1.5e-2 I N m s.
-
-    With the default D_r = 5e-3 I the zero dynamics of the position output at the upright
-    spinning hover are unstable (+1.8 +- 34.8j); the vectorized map of
-    ``trirotor.analysis.zero_dynamics.zero_dynamics_map`` over (D_r, J_r) shows them stable for
-    D_r above about 9.5e-3 I at this J_r. 1.5e-2 I keeps a margin (max real part about -2.5) and
-    slows the hover spin to 9.4 rad/s. Every other number is the ``paper`` preset's. Building it
-    would take about three times the rotational damping of a bare 0.1 kg frame at 0.15 m arms,
-    e.g. drag plates or ducts at the arm tips.
-    """
-    base = _paper_trirotor()
-    return Airframe(
-        mass=base.mass,
-        inertia=base.inertia,
-        body_drag=1.5e-2 * np.eye(3),
-        rotors=base.rotors,
-        gravity=base.gravity,
-        name="stable",
-    )
-
-
-PRESETS: dict[str, Callable[[], Airframe]] = {
-    "paper": _paper_trirotor,
-    "balanced": _balanced_trirotor,
-    "stable": _stable_trirotor,
-    "quadrotor": _quadrotor,
-    "hexarotor": _hexarotor,
-}
+)
+"""Names of the shipped preset airframes (``airframes/<name>.toml``), sorted."""
 
 
 def preset(name: str) -> Airframe:
-    """A named preset airframe (see ``PRESETS``; each builder's docstring sources its numbers)."""
-    try:
-        return PRESETS[name]()
-    except KeyError:
+    """A named preset airframe (see ``PRESETS``; each file's comments source its numbers)."""
+    if name not in PRESETS:
         raise AirframeError(
             f"preset: unknown airframe {name!r}; valid presets are {sorted(PRESETS)}"
-        ) from None
+        )
+    text = _PRESET_FOLDER.joinpath(f"{name}.toml").read_text(encoding="utf-8")
+    return airframe_from_toml(text, source=f"preset {name!r} (airframes/{name}.toml)")
 
 
 def resolve_airframe(spec: str | os.PathLike[str] | Airframe) -> Airframe:
