@@ -9,7 +9,7 @@ tolerance that reaches the RK4 loop's error ("equal accuracy"; both step onto th
 switch from the left, as the project's simulators do), and, for context, the project's
 JAX reference simulator at the same fixed step. Open loop (``paper`` spinning hover, perturbed):
 MuJoCo RK4 with thrust and drag held over each step, and the numpy RK4 loop. Errors are against
-the reference simulator with dopri8 at rtol = atol = 1e-12 (see trirotor.benchmark.measure).
+the reference simulator with dopri8 at rtol = atol = 1e-12 (see benchmarks.measure).
 Wall-clock figures depend on the machine and its load; run it on an idle one.
 """
 
@@ -19,9 +19,14 @@ import argparse
 import json
 import platform
 import sys
+from pathlib import Path
 from typing import Any
 
-from trirotor.benchmark import measure
+if not __package__:  # run as a script: make the checkout's `benchmarks` package importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks import measure
+from benchmarks.open_loop import measure_mujoco
 
 
 def _row(case: str, name: str, work: str, per: float | None, total: float | None, errors: dict):
@@ -77,7 +82,7 @@ def open_loop(args: argparse.Namespace, results: list[dict[str, Any]]) -> list[s
     lines = []
     case = "paper hover, open 1 s"
     for forces in ("step", "stage"):
-        mj = measure.measure_mujoco(dt=args.mujoco_dt, forces=forces)
+        mj = measure_mujoco(dt=args.mujoco_dt, forces=forces)
         results.append(mj)
         label = "held forces" if forces == "step" else "forces per stage"
         lines.append(

@@ -1,20 +1,132 @@
 """The project's benchmark (issue #7): fast path vs numpy + solve_ivp, MuJoCo and JAX.
 
-    python benchmarks/run.py [OUT_DIR] [--quick]      (same as `trirotor bench --out OUT_DIR`)
+    python benchmarks/run.py [OUT_DIR | --out OUT_DIR] [--quick]   (= `trirotor bench`)
 
-Prints the table and writes bench.md and bench.json. Run it on an idle machine.
+Runs the suite once (:func:`benchmarks.suite.run_benchmarks`), writes bench.json and bench.md
+(:func:`write_results`) and prints the table (:func:`to_markdown`). `trirotor bench` finds this
+folder in the checkout and calls :func:`bench`. Run it on an idle machine.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import sys
 from pathlib import Path
+from typing import Any
 
-from trirotor.benchmark.suite import run_benchmarks, to_markdown, write_results
+if not __package__:  # run as a script: make the checkout's `benchmarks` package importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.suite import run_benchmarks
+from trirotor.files import write_text_atomic
+
+__all__ = ["bench", "main", "to_markdown", "write_results"]
+
+
+def bench(out: Path, *, quick: bool = False) -> tuple[dict[str, Any], list[Path]]:
+    """Run every case once and write the results into ``out``: (results, written paths)."""
+    results = run_benchmarks(quick=quick)
+    return results, write_results(results, out)
+
+
+def to_markdown(r: dict[str, Any]) -> str:
+    """The benchmark table (the README quotes it)."""
+    m = r["machine"]
+    us = lambda s: f"{s * 1e6:.3g} us"  # noqa: E731
+    lines = [
+        f"Machine: {m['processor'] or m['platform']}, {m['cores']} cores"
+        + (f", {m['clock_ghz']:.2f} GHz" if m["clock_ghz"] else "")
+        + f", Python {m['python']}; budget: {r['budget']}.",
+        "",
+        "| case | implementation | time | per step | state error | ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, c in r["closed_loop"].items():
+        f = c["fast"]
+        case = f"{name}, {f['duration']:g} s closed loop"
+        lines.append(
+            f"| {case} | fast path (numba RK4, dt {f['dt']:g}) | {f['wall_time']:.3g} s | "
+            f"{us(f['time_per_step'])} | {f['errors']['error']:.1e} | 1 |"
+        )
+        tsit5 = c["fast_adaptive"]["chosen"]
+        if tsit5 is not None:
+            lines.append(
+                f"| {case} | fast path, adaptive (numba tsit5, rtol {tsit5['rtol']:g}) | "
+                f"{tsit5['wall_time']:.3g} s | | {tsit5['errors']['error']:.1e} | "
+                f"{f['wall_time'] / tsit5['wall_time']:.0f}x faster |"
+            )
+        for method, run in c["solve_ivp"].items():
+            ivp = run["chosen"]
+            if ivp is None:
+                lines.append(
+                    f"| {case} | numpy + solve_ivp {method}: no rtol down to "
+                    f"{run['tries'][-1]['rtol']:g} reached the fast path's error | | | | |"
+                )
+                continue
+            lines.append(
+                f"| {case} | numpy + solve_ivp {method} (rtol {ivp['rtol']:g}, {ivp['nfev']} "
+                f"evaluations) | {ivp['wall_time']:.3g} s | | {ivp['errors']['error']:.1e} | "
+                f"{c['speedup_vs_solve_ivp'][method]:.0f}x slower |"
+            )
+        for key, label in (("numpy_rk4", "numpy RK4 loop"), ("jax_rk4", "JAX/diffrax RK4")):
+            b = c[key]
+            lines.append(
+                f"| {case} | {label} | {b['wall_time']:.3g} s | {us(b['time_per_step'])} | "
+                f"{b['errors']['error']:.1e} | {c['speedup_vs_' + key]:.0f}x slower |"
+            )
+    o = r["open_loop"]
+    lines += [
+        f"| open loop (zero torque) | fast path (numba RK4) | | {us(o['fast']['time_per_step'])} | "
+        f"{o['fast']['errors']['error']:.1e} | 1 |",
+        f"| open loop (zero torque) | MuJoCo RK4 (forces per step; bare mj_step "
+        f"{us(o['mujoco']['bare_mj_step'])}) | | {us(o['mujoco']['time_per_step'])} | "
+        f"{o['mujoco']['errors']['error']:.1e} | {o['speedup_vs_mujoco']:.0f}x slower |",
+    ]
+    b, c, fl = r["batch"], r["compile"], r["flops"]
+    lines += [
+        "",
+        f"Batched closed loop (h2-spiral, {b['runs']} initial states x {b['steps_per_run']} RK4 "
+        f"steps, {b['cores']} cores): {b['state_steps_per_second'] / 1e6:.2f} million "
+        f"state-steps/s ({b['completed']} of {b['runs']} completed).",
+        f"Compile: first process {c['first_process']:.2f} s, second process (disk cache) "
+        f"{c['second_process']:.2f} s.",
+        f"Generated code: {fl['generated']['rhs']} flops per right-hand side, "
+        f"{fl['generated']['position_terms']} for the output-zeroing terms; open loop achieves "
+        f"{fl['open_loop_gflops']:.2f} GFLOP/s"
+        + (
+            f" = {fl['fraction_of_peak_open_loop']:.1%} of the estimated "
+            f"{r['machine']['peak_gflops']:.0f} GFLOP/s peak."
+            if fl["fraction_of_peak_open_loop"]
+            else "."
+        ),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_results(results: dict[str, Any], out: Path) -> list[Path]:
+    """bench.json and bench.md in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    return [
+        write_text_atomic(out / "bench.json", json.dumps(results, indent=2, default=float) + "\n"),
+        write_text_atomic(out / "bench.md", to_markdown(results)),
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out_dir", nargs="?", type=Path, help="folder for bench.md, bench.json")
+    parser.add_argument("--out", type=Path, help="the same, as `trirotor bench --out`")
+    parser.add_argument("--quick", action="store_true", help="short runs: check the machinery")
+    args = parser.parse_args(argv)
+    if args.out and args.out_dir:
+        parser.error("give the output folder once, as OUT_DIR or --out")
+    results, paths = bench(args.out or args.out_dir or Path("."), quick=args.quick)
+    print(to_markdown(results))
+    for path in paths:
+        print(path)
+    return 0
+
 
 if __name__ == "__main__":
-    args = [a for a in sys.argv[1:] if a != "--quick"]
-    results = run_benchmarks(quick="--quick" in sys.argv)
-    print(to_markdown(results))
-    for path in write_results(results, Path(args[0] if args else ".")):
-        print(path)
+    sys.exit(main())

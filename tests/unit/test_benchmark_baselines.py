@@ -17,20 +17,23 @@ import mujoco
 import numpy as np
 import pytest
 
-from trirotor import PRESETS, QuaternionModel, preset
-from trirotor.benchmark import measure
-from trirotor.benchmark.mujoco_baseline import MujocoVehicle
-from trirotor.benchmark.numpy_baseline import (
+from benchmarks import measure
+from benchmarks.mujoco_baseline import MujocoVehicle
+from benchmarks.numpy_baseline import (
     NumpyOutputZeroing,
     NumpyRelaxedHover,
-    NumpyVehicle,
     closed_loop,
-    integrate_solve_ivp,
     numpy_law,
     reference_jet,
-    rk4,
-    rotation_matrix,
 )
+from benchmarks.numpy_model import NumpyVehicle, integrate_solve_ivp, rk4, rotation_matrix
+from benchmarks.open_loop import (
+    ConstantTorque,
+    measure_mujoco,
+    open_loop_case,
+    open_loop_reference,
+)
+from trirotor import PRESETS, QuaternionModel, preset
 from trirotor.control.references import Circle, SetPoint, Spiral, Switched
 from trirotor.simulation import simulate
 
@@ -208,7 +211,7 @@ def test_relaxed_hover_law_equals_the_jax_controller(relaxed_hover_move, rng):
 
 def test_numpy_law_rejects_other_controllers():
     with pytest.raises(TypeError, match="no numpy port"):
-        numpy_law(measure.ConstantTorque(jnp.zeros(3)))
+        numpy_law(ConstantTorque(jnp.zeros(3)))
 
 
 # --------------------------------------------------------------------------- integrators
@@ -353,8 +356,8 @@ def open_loop():
     af = preset("paper")
     cases = {}
     for perturbed in (False, True):
-        _, x0, torques = measure.open_loop_case("paper", perturbed=perturbed)
-        _, x_ref = measure.open_loop_reference("paper", perturbed, 1.0, 11)
+        _, x0, torques = open_loop_case("paper", perturbed=perturbed)
+        _, x_ref = open_loop_reference("paper", perturbed, 1.0, 11)
         cases[perturbed] = (x0, torques, x_ref)
     return af, cases
 
@@ -392,7 +395,7 @@ def test_mujoco_error_is_that_of_the_force_hold(open_loop):
 
 def test_mujoco_torque_schedule_is_zero_order_hold():
     af = preset("paper")
-    _, x0, torques = measure.open_loop_case("paper", perturbed=False)
+    _, x0, torques = open_loop_case("paper", perturbed=False)
     vehicle = MujocoVehicle(af, 1e-3)
     schedule = np.tile(torques, (20, 1))
     a = vehicle.run(x0, schedule, 20).x
@@ -407,7 +410,7 @@ def test_mujoco_torque_schedule_is_zero_order_hold():
 
 def test_measurements_return_figures(open_loop):
     """The measurement functions run and report what they claim (no timing asserted)."""
-    result = measure.measure_mujoco("paper", duration=1.0, dt=1e-3, n_save=11, repeat=1)
+    result = measure_mujoco("paper", duration=1.0, dt=1e-3, n_save=11, repeat=1)
     assert result["time_per_step"] > 0 and result["bare_mj_step_time"] > 0
     assert 1.8 < result["error_ratio"] < 2.2
     assert result["numpy_rk4"]["errors"]["error"] < 1e-6

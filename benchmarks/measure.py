@@ -1,4 +1,4 @@
-"""Timing and accuracy of the baselines, as plain dicts a benchmark script can tabulate.
+"""Timing and accuracy of the closed-loop baselines, as plain dicts a benchmark script can tabulate.
 
 Every figure is measured when the function is called: wall-clock time (``time.perf_counter``,
 integration only, after any compilation) and the state error against a reference trajectory of
@@ -20,63 +20,42 @@ Benchmark cases:
   hover LQR on ``paper``), 100 s: :func:`measure_numpy_rk4`, :func:`measure_solve_ivp` (at the
   accuracy of a given error, e.g. the RK4 loop's) and :func:`measure_reference_rk4` (the project's
   JAX simulator at the same fixed step, for context);
-- open loop from the ``paper`` preset's spinning hover, perturbed, 1 s: :func:`measure_mujoco`
-  (MuJoCo RK4 with the thrust and drag held over each step, and the numpy RK4 loop on the same
-  problem).
+- open loop from the ``paper`` preset's spinning hover, perturbed, 1 s:
+  :func:`benchmarks.open_loop.measure_mujoco` (MuJoCo RK4 with the thrust and drag held over each
+  step, and the numpy RK4 loop on the same problem), with the same error measure.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 import time
 from typing import Any
 
-import equinox as eqx
-import jax
-import jax.numpy as jnp
 import numpy as np
 
-from trirotor.analysis.equilibria import find_relative_equilibrium
-from trirotor.benchmark.numpy_baseline import (
-    NumpyVehicle,
-    closed_loop,
-    integrate_solve_ivp,
-    rk4,
-)
-from trirotor.model.airframe import preset
+from benchmarks.numpy_baseline import closed_loop
+from benchmarks.numpy_model import integrate_solve_ivp, rk4
 from trirotor.model.dynamics import QuaternionModel
-from trirotor.model.rotation import quaternion_from_euler
 from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate
-from trirotor.simulation.steps import closed_loop_jumps, fixed_step_count, fixed_step_grid
+from trirotor.simulation.steps import closed_loop_jumps, fixed_step_grid
 
 __all__ = [
     "CLOSED_LOOP_SCENARIOS",
-    "ConstantTorque",
-    "measure_mujoco",
+    "REFERENCE_TOLERANCE",
     "measure_numpy_rk4",
     "measure_reference_rk4",
     "measure_solve_ivp",
-    "open_loop_case",
-    "open_loop_reference",
     "reference_trajectory",
     "rk4_steps",
+    "save_times",
     "scenario",
     "state_errors",
+    "steps_per_save",
 ]
 
 CLOSED_LOOP_SCENARIOS = ("h2-spiral", "relaxed-hover-move")
 REFERENCE_TOLERANCE = 1e-12
-
-
-class ConstantTorque(eqx.Module):
-    """controller(t, x) = u, constant motor torques for the reference simulator."""
-
-    u: jax.Array
-
-    def __call__(self, t: jax.Array, x: jax.Array) -> jax.Array:
-        return self.u
 
 
 @functools.cache
@@ -85,7 +64,8 @@ def scenario(name: str) -> tuple[QuaternionModel, Any, np.ndarray]:
     return load_scenario(name).build()
 
 
-def _save_times(duration: float, n_save: int) -> np.ndarray:
+def save_times(duration: float, n_save: int) -> np.ndarray:
+    """``n_save`` equally spaced save times over (0, duration)."""
     return np.linspace(0.0, duration, n_save)
 
 
@@ -99,7 +79,7 @@ def reference_trajectory(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(ts, xs) of a scenario by the reference simulator (dopri8), equally spaced save times."""
     plant, controller, x0 = scenario(name)
-    ts = _save_times(duration, n_save)
+    ts = save_times(duration, n_save)
     traj = simulate(
         plant, controller, x0, (0.0, duration), saveat=ts, solver="dopri8", rtol=rtol, atol=atol
     )
@@ -152,7 +132,8 @@ def rk4_steps(name: str, duration: float, dt: float) -> int:
     return len(fixed_step_grid(0.0, duration, dt, jumps)) - 1
 
 
-def _save_every(duration: float, n_save: int, dt: float) -> int:
+def steps_per_save(duration: float, n_save: int, dt: float) -> int:
+    """Fixed steps of dt between two of the ``n_save`` save times (an integer, or ValueError)."""
     every = (duration / (n_save - 1)) / dt
     if abs(every - round(every)) > 1e-9 * every:
         raise ValueError(
@@ -174,13 +155,13 @@ def measure_numpy_rk4(
     """The numpy closed loop of a scenario by the plain Python RK4 loop at fixed step dt.
 
     The loop takes the reference simulator's steps exactly, the reference's switch approached
-    from the left (:func:`~trirotor.benchmark.numpy_baseline.rk4`), so its results equal
+    from the left (:func:`~benchmarks.numpy_model.rk4`), so its results equal
     ``simulate(..., solver="rk4")`` to rounding.
     """
     plant, controller, x0 = scenario(name)
     loop = closed_loop(plant, controller)
     _, x_ref = reference_trajectory(name, duration, n_save)
-    every = _save_every(duration, n_save, dt)
+    every = steps_per_save(duration, n_save, dt)
     start = time.perf_counter()
     _, xs = rk4(
         loop,
@@ -280,7 +261,7 @@ def measure_reference_rk4(
     """The project's JAX simulator (``solver="rk4"``, step dt), timed after compilation."""
     plant, controller, x0 = scenario(name)
     _, x_ref = reference_trajectory(name, duration, n_save)
-    ts = _save_times(duration, n_save)
+    ts = save_times(duration, n_save)
 
     def run() -> Any:
         return simulate(plant, controller, x0, (0.0, duration), saveat=ts, solver="rk4", dt=dt)
@@ -303,122 +284,3 @@ def measure_reference_rk4(
         "time_per_step": wall / steps,
         "errors": state_errors(traj.x[:n_save], x_ref),
     }
-
-
-# --------------------------------------------------------------------------- open loop
-
-
-@functools.cache
-def _hover(airframe: str):
-    return find_relative_equilibrium(preset(airframe))
-
-
-def open_loop_case(
-    airframe: str = "paper", *, perturbed: bool = True
-) -> tuple[QuaternionModel, np.ndarray, np.ndarray]:
-    """(plant, x0, torques): the spinning hover's torques from the hover, optionally perturbed
-    (0.3 m/s, 3 deg of tilt, 1-2 rad/s of body rate, 1-2 % of rotor speed)."""
-    eq = _hover(airframe)
-    x0 = np.array(eq.quaternion_state)
-    if perturbed:
-        x0[3:6] += [0.3, -0.2, 0.1]
-        tilt = np.asarray(quaternion_from_euler(jnp.radians(jnp.array([3.0, -2.0, 1.0]))))
-        w0, v0 = x0[6], x0[7:10]
-        w1, v1 = tilt[0], tilt[1:]
-        x0[6] = w0 * w1 - v0 @ v1
-        x0[7:10] = w0 * v1 + w1 * v0 + np.cross(v0, v1)
-        x0[10:13] += [1.0, -2.0, 0.5]
-        x0[13:] *= [1.02, 0.98, 1.01]
-    return QuaternionModel(preset(airframe)), x0, np.array(eq.torques)
-
-
-@functools.cache
-def open_loop_reference(
-    airframe: str = "paper",
-    perturbed: bool = True,
-    duration: float = 1.0,
-    n_save: int = 11,
-    rtol: float = REFERENCE_TOLERANCE,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(ts, xs) of :func:`open_loop_case` by the reference simulator (dopri8, rtol = atol)."""
-    plant, x0, torques = open_loop_case(airframe, perturbed=perturbed)
-    ts = _save_times(duration, n_save)
-    traj = simulate(
-        plant,
-        ConstantTorque(jnp.asarray(torques)),
-        x0,
-        (0.0, duration),
-        saveat=ts,
-        solver="dopri8",
-        rtol=rtol,
-        atol=rtol,
-    )
-    return traj.t[:n_save], traj.x[:n_save]
-
-
-def measure_mujoco(
-    airframe: str = "paper",
-    *,
-    duration: float = 1.0,
-    dt: float = 1e-3,
-    forces: str = "step",
-    perturbed: bool = True,
-    n_save: int = 11,
-    repeat: int = 3,
-) -> dict[str, Any]:
-    """MuJoCo RK4, open loop at the hover torques from the (perturbed) spinning hover.
-
-    Reports the time per step of the Python loop (forces computed in numpy, mj_step), of bare
-    mj_step calls, the errors at dt and at dt / 2 (their ratio shows the order: 2 for the
-    force hold of ``forces="step"``), and the numpy RK4 loop on the same open-loop problem.
-    The best of ``repeat`` timings is reported.
-    """
-    from trirotor.benchmark.mujoco_baseline import MujocoVehicle
-
-    plant, x0, torques = open_loop_case(airframe, perturbed=perturbed)
-    _, x_ref = open_loop_reference(airframe, perturbed, duration, n_save)
-    results: dict[str, Any] = {
-        "baseline": f"mujoco-rk4 (forces={forces})",
-        "case": f"{airframe} spinning hover, open loop{', perturbed' if perturbed else ''}",
-        "duration": duration,
-        "dt": dt,
-        "mujoco_version": _mujoco_version(),
-    }
-    errors = {}
-    for h in (dt, dt / 2):
-        vehicle = MujocoVehicle(plant.airframe, h, forces=forces)  # type: ignore[arg-type]
-        n = round(duration / h)
-        every = _save_every(duration, n_save, h)
-        runs = [vehicle.run(x0, torques, n, save_every=every) for _ in range(repeat)]
-        errors[h] = state_errors(runs[0].x, x_ref)
-        if h == dt:
-            results["steps"] = n
-            results["time_per_step"] = min(r.time_per_step for r in runs)
-            results["wall_time"] = min(r.wall_time for r in runs)
-            results["bare_mj_step_time"] = min(
-                vehicle.time_bare_steps(x0, torques, n) for _ in range(repeat)
-            )
-    results["errors"] = errors[dt]
-    results["errors_half_step"] = errors[dt / 2]
-    results["error_ratio"] = errors[dt]["error"] / errors[dt / 2]["error"]
-
-    vehicle = NumpyVehicle.from_model(plant)
-    every = _save_every(duration, n_save, dt)
-    best, xs = math.inf, None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        _, xs = rk4(lambda t, x: vehicle.F(x, torques), x0, (0.0, duration), dt, save_every=every)
-        best = min(best, time.perf_counter() - start)
-    steps = fixed_step_count(0.0, duration, dt)
-    results["numpy_rk4"] = {
-        "time_per_step": best / steps,
-        "wall_time": best,
-        "errors": state_errors(xs, x_ref),
-    }
-    return results
-
-
-def _mujoco_version() -> str:
-    import mujoco
-
-    return mujoco.__version__

@@ -16,12 +16,12 @@ Cases (issue #7):
   estimate of the machine's peak.
 
 Every accuracy is the state error against the tight-tolerance reference trajectory of
-:mod:`trirotor.benchmark.measure`.
+:mod:`benchmarks.measure` (:mod:`benchmarks.open_loop` for the open-loop case). The table and
+the files are :mod:`benchmarks.run`'s.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import platform
@@ -33,12 +33,12 @@ from typing import Any
 
 import numpy as np
 
-from trirotor.benchmark import measure
-from trirotor.files import write_text_atomic
+from benchmarks import measure
+from benchmarks.open_loop import open_loop_case, open_loop_reference
 from trirotor.simulation import simulate
 from trirotor.simulation.steps import fixed_step_count
 
-__all__ = ["SOLVE_IVP_METHODS", "Budget", "run_benchmarks", "to_markdown", "write_results"]
+__all__ = ["SOLVE_IVP_METHODS", "Budget", "run_benchmarks"]
 
 SOLVE_IVP_METHODS = ("RK45", "DOP853")
 """solve_ivp's default method and its highest-order one (the fewest evaluations here)."""
@@ -137,11 +137,9 @@ def fast_open_loop(
     its time per step over a ``timed``-second run (so the per-call overhead of ``simulate``,
     about a millisecond, does not count as stepping; the rotors spin down meanwhile, so the
     rotor-floor event is set below where they get to)."""
-    plant, x0, _ = measure.open_loop_case("paper")
+    plant, x0, _ = open_loop_case("paper")
     ts = np.linspace(0.0, duration, n_save)
-    ref = simulate(
-        plant, None, x0, (0.0, duration), saveat=ts, solver="dopri8", rtol=1e-12, atol=1e-12
-    )
+    _, x_ref = open_loop_reference("paper", True, duration, n_save, zero_torque=True)
 
     def run(t1: float, saveat: Any, rotor_margin: float = 0.01):
         return simulate(
@@ -167,20 +165,17 @@ def fast_open_loop(
         "steps": steps,
         "wall_time": wall,
         "time_per_step": wall / steps,
-        "errors": measure.state_errors(traj.x[:n_save], ref.x[:n_save]),
+        "errors": measure.state_errors(traj.x[:n_save], x_ref),
     }
 
 
 def mujoco_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) -> dict[str, Any]:
     """MuJoCo RK4 on the same open-loop case (zero torque), forces applied each step."""
-    from trirotor.benchmark.mujoco_baseline import MujocoVehicle
+    from benchmarks.mujoco_baseline import MujocoVehicle
 
-    plant, x0, torques = measure.open_loop_case("paper")
+    plant, x0, torques = open_loop_case("paper")
     zero = np.zeros_like(torques)
-    ts = np.linspace(0.0, duration, n_save)
-    ref = simulate(
-        plant, None, x0, (0.0, duration), saveat=ts, solver="dopri8", rtol=1e-12, atol=1e-12
-    )
+    _, x_ref = open_loop_reference("paper", True, duration, n_save, zero_torque=True)
     vehicle = MujocoVehicle(plant.airframe, budget.dt)
     n = round(duration / budget.dt)
     every = round(n / (n_save - 1))
@@ -191,7 +186,7 @@ def mujoco_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) ->
         "wall_time": wall,
         "time_per_step": wall / n,
         "bare_mj_step": vehicle.time_bare_steps(x0, zero, n),
-        "errors": measure.state_errors(out.x[:n_save], ref.x[:n_save]),
+        "errors": measure.state_errors(out.x[:n_save], x_ref),
     }
 
 
@@ -233,10 +228,10 @@ def fast_batch(budget: Budget) -> dict[str, Any]:
 _COMPILE_PROBE = """
 import time, sys
 start = time.perf_counter()
-from trirotor.benchmark import measure
 from trirotor.files import write_text_atomic
+from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate
-plant, controller, x0 = measure.scenario("h2-spiral")
+plant, controller, x0 = load_scenario("h2-spiral").build()
 ready = time.perf_counter()
 simulate(plant, controller, x0, (0.0, 0.01), saveat=2, solver="rk4", dt=1e-3, backend="numba")
 print(time.perf_counter() - ready)
@@ -349,86 +344,3 @@ def run_benchmarks(*, quick: bool = False, cache: Path | None = None) -> dict[st
         "fraction_of_peak_open_loop": None if not peak else achieved / 1e9 / peak,
     }
     return results
-
-
-def to_markdown(r: dict[str, Any]) -> str:
-    """The benchmark table (the README quotes it)."""
-    m = r["machine"]
-    us = lambda s: f"{s * 1e6:.3g} us"  # noqa: E731
-    lines = [
-        f"Machine: {m['processor'] or m['platform']}, {m['cores']} cores"
-        + (f", {m['clock_ghz']:.2f} GHz" if m["clock_ghz"] else "")
-        + f", Python {m['python']}; budget: {r['budget']}.",
-        "",
-        "| case | implementation | time | per step | state error | ratio |",
-        "|---|---|---|---|---|---|",
-    ]
-    for name, c in r["closed_loop"].items():
-        f = c["fast"]
-        case = f"{name}, {f['duration']:g} s closed loop"
-        lines.append(
-            f"| {case} | fast path (numba RK4, dt {f['dt']:g}) | {f['wall_time']:.3g} s | "
-            f"{us(f['time_per_step'])} | {f['errors']['error']:.1e} | 1 |"
-        )
-        tsit5 = c["fast_adaptive"]["chosen"]
-        if tsit5 is not None:
-            lines.append(
-                f"| {case} | fast path, adaptive (numba tsit5, rtol {tsit5['rtol']:g}) | "
-                f"{tsit5['wall_time']:.3g} s | | {tsit5['errors']['error']:.1e} | "
-                f"{f['wall_time'] / tsit5['wall_time']:.0f}x faster |"
-            )
-        for method, run in c["solve_ivp"].items():
-            ivp = run["chosen"]
-            if ivp is None:
-                lines.append(
-                    f"| {case} | numpy + solve_ivp {method}: no rtol down to "
-                    f"{run['tries'][-1]['rtol']:g} reached the fast path's error | | | | |"
-                )
-                continue
-            lines.append(
-                f"| {case} | numpy + solve_ivp {method} (rtol {ivp['rtol']:g}, {ivp['nfev']} "
-                f"evaluations) | {ivp['wall_time']:.3g} s | | {ivp['errors']['error']:.1e} | "
-                f"{c['speedup_vs_solve_ivp'][method]:.0f}x slower |"
-            )
-        for key, label in (("numpy_rk4", "numpy RK4 loop"), ("jax_rk4", "JAX/diffrax RK4")):
-            b = c[key]
-            lines.append(
-                f"| {case} | {label} | {b['wall_time']:.3g} s | {us(b['time_per_step'])} | "
-                f"{b['errors']['error']:.1e} | {c['speedup_vs_' + key]:.0f}x slower |"
-            )
-    o = r["open_loop"]
-    lines += [
-        f"| open loop (zero torque) | fast path (numba RK4) | | {us(o['fast']['time_per_step'])} | "
-        f"{o['fast']['errors']['error']:.1e} | 1 |",
-        f"| open loop (zero torque) | MuJoCo RK4 (forces per step; bare mj_step "
-        f"{us(o['mujoco']['bare_mj_step'])}) | | {us(o['mujoco']['time_per_step'])} | "
-        f"{o['mujoco']['errors']['error']:.1e} | {o['speedup_vs_mujoco']:.0f}x slower |",
-    ]
-    b, c, fl = r["batch"], r["compile"], r["flops"]
-    lines += [
-        "",
-        f"Batched closed loop (h2-spiral, {b['runs']} initial states x {b['steps_per_run']} RK4 "
-        f"steps, {b['cores']} cores): {b['state_steps_per_second'] / 1e6:.2f} million "
-        f"state-steps/s ({b['completed']} of {b['runs']} completed).",
-        f"Compile: first process {c['first_process']:.2f} s, second process (disk cache) "
-        f"{c['second_process']:.2f} s.",
-        f"Generated code: {fl['generated']['rhs']} flops per right-hand side, "
-        f"{fl['generated']['position_terms']} for the output-zeroing terms; open loop achieves "
-        f"{fl['open_loop_gflops']:.2f} GFLOP/s"
-        + (
-            f" = {fl['fraction_of_peak_open_loop']:.1%} of the estimated "
-            f"{r['machine']['peak_gflops']:.0f} GFLOP/s peak."
-            if fl["fraction_of_peak_open_loop"]
-            else "."
-        ),
-    ]
-    return "\n".join(lines) + "\n"
-
-
-def write_results(results: dict[str, Any], out: Path) -> list[Path]:
-    """bench.json and bench.md in ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    return [
-        write_text_atomic(out / "bench.json", json.dumps(results, indent=2, default=float) + "\n"),
-        write_text_atomic(out / "bench.md", to_markdown(results)),
-    ]

@@ -54,7 +54,7 @@ from typing import Any, Literal
 import mujoco
 import numpy as np
 
-from trirotor.benchmark.numpy_baseline import rotation_matrix
+from benchmarks.numpy_model import rotation_matrix
 from trirotor.model.airframe import Airframe
 
 __all__ = ["MujocoRun", "MujocoVehicle", "frame_inertia", "mjcf", "run_open_loop"]
