@@ -14,7 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from trirotor.cli import app
-from trirotor.reproduce.pipeline import FIGURE_DPI
+from trirotor.reproduce.figures import FIGURE_DPI
 from trirotor.reproduce.render import SECTIONS
 from trirotor.trajectory import Trajectory
 

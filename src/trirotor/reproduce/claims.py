@@ -1,18 +1,28 @@
 """The claims table: one row per claim of the paper, its verdict decided from computed numbers.
 
-Each ``*_claim`` function takes evidence (numbers from :mod:`trirotor.reproduce.evidence` and the
-analyses) and returns a :class:`Claim`. The verdict is a comparison of those numbers with the
-paper's statement; the text of a row is formatted from the same numbers.
+Each ``*_claim`` function takes evidence (typed records of
+:mod:`trirotor.reproduce.evidence_types` and the analyses) and returns a :class:`Claim`. The
+verdict is a comparison of those numbers with the paper's statement; the text of a row is
+formatted from the same numbers. This module holds the claims decided by analysis;
+:mod:`trirotor.reproduce.flight_claims` those decided by closed-loop runs.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 from trirotor.analysis.report import AnalysisReport
 from trirotor.analysis.stabilizability import StabilizabilityVerdict
 from trirotor.analysis.zero_dynamics import ZeroDynamics
+from trirotor.reproduce.evidence_types import (
+    ClosedForms,
+    Eq25Check,
+    ModelStructure,
+    ReactionTorque,
+    Theorem2Layout,
+)
 
 __all__ = ["Claim", "Verdict", "verdict_of"]
 
@@ -55,41 +65,37 @@ def _close(a: float, b: float, rtol: float = RATIO_TOL) -> bool:
     return abs(a - b) <= rtol * max(abs(a), abs(b))
 
 
-def model_claims(structure: dict[str, Any]) -> list[Claim]:
-    s = structure
+def model_claims(structure: ModelStructure) -> list[Claim]:
+    s, data = structure, asdict(structure)
     return [
         Claim(
             "states",
             "Eq. 5, 15, 19-22",
             "The trirotor has 15 states in Euler form and 16 (redundant) in quaternion form, "
             "with 3 motor-torque inputs.",
-            f"{s['euler_states']} Euler states, {s['quaternion_states']} quaternion states, "
-            f"{s['inputs']} inputs",
-            verdict_of([s["euler_states"] == 15, s["quaternion_states"] == 16, s["inputs"] == 3]),
+            f"{s.euler_states} Euler states, {s.quaternion_states} quaternion states, "
+            f"{s.inputs} inputs",
+            verdict_of([s.euler_states == 15, s.quaternion_states == 16, s.inputs == 3]),
             "model",
-            s,
+            data,
         ),
         Claim(
             "relative-degree-structure",
             "Sec. 2.1.3",
             "From motor torque, position has relative degree 3 (torque, rotor speed, thrust, "
             "acceleration) and attitude relative degree 2.",
-            f"position {tuple(s['relative_degree_position'])}, "
-            f"attitude {tuple(s['relative_degree_attitude'])}",
+            f"position {s.relative_degree_position}, attitude {s.relative_degree_attitude}",
             verdict_of(
-                [
-                    s["relative_degree_position"] == [3, 3, 3],
-                    s["relative_degree_attitude"] == [2, 2, 2],
-                ]
+                [s.relative_degree_position == (3, 3, 3), s.relative_degree_attitude == (2, 2, 2)]
             ),
             "model",
-            s,
+            data,
         ),
     ]
 
 
-def reaction_claim(reaction: dict[str, Any]) -> Claim:
-    phys, paper = reaction["physical"]["max_ratio"], reaction["paper"]["min_ratio"]
+def reaction_claim(reaction: ReactionTorque) -> Claim:
+    phys, paper = reaction.physical.max_ratio, reaction.paper.min_ratio
     conserved_by_eq2 = paper < 1e-9
     return Claim(
         "reaction-torque",
@@ -97,31 +103,31 @@ def reaction_claim(reaction: dict[str, Any]) -> Claim:
         "The body moment carries the motor reaction -tau_i (Eq. 2) on top of the rotor-body "
         "coupling of the kinetic energy (Eq. 10), consistently: a free vehicle's angular "
         "momentum is then conserved.",
-        f"free vehicle, {reaction['points']} random states: |dH/dt| / |A tau| = {paper:.3f} with "
+        f"free vehicle, {reaction.points} random states: |dH/dt| / |A tau| = {paper:.3f} with "
         f"Eq. 2's term (angular momentum not conserved), {phys:.1e} without it",
         "confirmed" if conserved_by_eq2 else "refuted",
         "model",
-        reaction,
+        asdict(reaction),
     )
 
 
-def eq25_claim(eq25: dict[str, Any]) -> Claim:
-    holds = eq25["max_rel_error"] < 1e-12 and eq25["max_psi_dependence"] < 1e-12
+def eq25_claim(eq25: Eq25Check) -> Claim:
+    holds = eq25.max_rel_error < 1e-12 and eq25.max_psi_dependence < 1e-12
     return Claim(
         "eq25",
         "Eq. 24-25",
         "At a candidate equilibrium, psi enters x_ddot, y_ddot only through an invertible "
         "rotation (Eq. 25) and no other constraint, so psi is free.",
-        f"Eq. 25 matches the model to {eq25['max_rel_error']:.1e} (relative, "
-        f"{eq25['points']} random states); constraints change with psi by "
-        f"{eq25['max_psi_dependence']:.1e}",
+        f"Eq. 25 matches the model to {eq25.max_rel_error:.1e} (relative, "
+        f"{eq25.points} random states); constraints change with psi by "
+        f"{eq25.max_psi_dependence:.1e}",
         "confirmed" if holds else "refuted",
         "equilibria",
-        eq25,
+        asdict(eq25),
     )
 
 
-def eq26_claim(reports: dict[str, AnalysisReport], balanced: dict[str, float]) -> Claim:
+def eq26_claim(reports: Mapping[str, AnalysisReport], balanced: ClosedForms) -> Claim:
     """Eq. 26 against the symbolic derivation in each reaction convention."""
     rows = {
         name: next(p for p in r.paper_comparison if p.equation == "Eq. 26 k")
@@ -132,8 +138,8 @@ def eq26_claim(reports: dict[str, AnalysisReport], balanced: dict[str, float]) -
         for name, p in rows.items()
     ]
     parts.append(
-        f"balanced preset (true equilibrium): k = {balanced['k']:.4g}, Eq. 26 gives "
-        f"{balanced['paper_k']:.4g}"
+        f"balanced preset (true equilibrium): k = {balanced.k:.4g}, Eq. 26 gives "
+        f"{balanced.paper_k:.4g}"
     )
     return Claim(
         "eq26",
@@ -147,30 +153,40 @@ def eq26_claim(reports: dict[str, AnalysisReport], balanced: dict[str, float]) -
     )
 
 
+def _omega(c: ClosedForms) -> tuple[float | None, float]:
+    return c.numeric_omega, c.paper_omega
+
+
+def _yaw_rate(c: ClosedForms) -> tuple[float | None, float]:
+    return c.numeric_yaw_rate, c.paper_yaw_rate
+
+
 def eq29_claims(
-    reports: dict[str, AnalysisReport], closed: dict[str, dict[str, float]]
+    reports: Mapping[str, AnalysisReport], closed: Mapping[str, ClosedForms]
 ) -> list[Claim]:
     """Eq. 29's Omega* and psi_dot*: symbolic comparison per convention and the numbers."""
     out = []
-    for key, label, numeric, paper in (
-        ("Eq. 29 Omega*", "Omega*", "numeric_Omega", "paper_Omega"),
-        ("Eq. 29 psi_dot*", "psi_dot*", "numeric_yaw_rate", "paper_yaw_rate"),
+    for key, label, numbers in (
+        ("Eq. 29 Omega*", "Omega*", _omega),
+        ("Eq. 29 psi_dot*", "psi_dot*", _yaw_rate),
     ):
         holds, parts, data = [], [], {}
         for name, r in reports.items():
             p = next(c for c in r.paper_comparison if c.equation == key)
-            c = closed[name]
-            numeric_agrees = _close(c[numeric], c[paper], 1e-6)
+            numeric, paper = numbers(closed[name])
+            if numeric is None:
+                raise ValueError(f"{name}: closed forms without the numeric hover")
+            numeric_agrees = _close(numeric, paper, 1e-6)
             holds.append(p.agrees and numeric_agrees)
             parts.append(
-                f"{name}: found {c[numeric]:.6g} rad/s, Eq. 29 gives {c[paper]:.6g}"
+                f"{name}: found {numeric:.6g} rad/s, Eq. 29 gives {paper:.6g}"
                 + ("" if p.agrees else f" (derived/paper = {p.ratio})")
             )
             data[name] = {
                 "symbolic_agrees": p.agrees,
                 "ratio": str(p.ratio),
-                "numeric": c[numeric],
-                "paper": c[paper],
+                "numeric": numeric,
+                "paper": paper,
             }
         out.append(
             Claim(
@@ -191,7 +207,7 @@ def eq29_claims(
     return out
 
 
-def theorem1_claim(verdicts: dict[str, StabilizabilityVerdict]) -> Claim:
+def theorem1_claim(verdicts: Mapping[str, StabilizabilityVerdict]) -> Claim:
     """Theorem 1 on every trirotor analysed: no LAS by continuous static feedback."""
     holds, parts = [], []
     for name, v in verdicts.items():
@@ -230,11 +246,14 @@ def _verdict_dict(v: StabilizabilityVerdict) -> dict[str, Any]:
 
 
 def theorem2_claim(
-    layouts: list[dict[str, Any]], contrast: dict[str, StabilizabilityVerdict]
+    layouts: tuple[Theorem2Layout, ...], contrast: Mapping[str, StabilizabilityVerdict]
 ) -> Claim:
-    dims = [row["dimension"] for row in layouts]
+    dims = [row.dimension for row in layouts]
     holds = [
-        row["equilibrium"] and not row["necessary_condition_holds"] and row["dimension"] >= 4
+        row.equilibrium
+        and not row.necessary_condition_holds
+        and row.dimension is not None
+        and row.dimension >= 4
         for row in layouts
     ]
     contrast_text = "; ".join(
@@ -251,11 +270,14 @@ def theorem2_claim(
         f"{sorted(set(dims))} > 3 inputs in {sum(holds)}/{len(layouts)}; {contrast_text}",
         verdict_of(holds),
         "theorems",
-        {"layouts": layouts, "contrast": {k: _verdict_dict(v) for k, v in contrast.items()}},
+        {
+            "layouts": [asdict(row) for row in layouts],
+            "contrast": {k: _verdict_dict(v) for k, v in contrast.items()},
+        },
     )
 
 
-def eq30_claim(reports: dict[str, AnalysisReport]) -> Claim:
+def eq30_claim(reports: Mapping[str, AnalysisReport]) -> Claim:
     holds, parts = [], []
     for name, r in reports.items():
         c = r.controllability
@@ -278,7 +300,7 @@ def eq30_claim(reports: dict[str, AnalysisReport]) -> Claim:
     )
 
 
-def zero_dynamics_claim(reports: dict[str, AnalysisReport], stable: ZeroDynamics) -> Claim:
+def zero_dynamics_claim(reports: Mapping[str, AnalysisReport], stable: ZeroDynamics) -> Claim:
     """Relative degree (3, 3, 3) and dim 6 per convention; the stability found on the way."""
     holds, parts = [], []
     for name, r in reports.items():
@@ -310,114 +332,3 @@ def zero_dynamics_claim(reports: dict[str, AnalysisReport], stable: ZeroDynamics
 
 def _stability(z: ZeroDynamics) -> str:
     return f"{'stable' if z.stable else 'unstable'} (max Re {z.max_real_part:+.3g} 1/s)"
-
-
-def h1_claim(basins: dict[str, dict[str, Any]]) -> Claim:
-    """h1: the final attitude depends on the initial state (rarely upright)."""
-    holds, parts = [], []
-    for name, b in basins.items():
-        spread = b["final_tilt_deg_percentiles"]
-        depends = (
-            b["completed_fraction"] > 0 and (spread[-1] - spread[0]) > b["upright_threshold_deg"]
-        )
-        holds.append(bool(depends and b["upright_fraction"] < 0.5))
-        parts.append(_basin_text(name, b))
-    return Claim(
-        "h1-attitude",
-        "Eq. 43, Sec. 4.2",
-        "Under the set-point output h1 the attitude converges to an attitude that depends on the "
-        "initial state, rarely the upright one.",
-        "; ".join(parts),
-        verdict_of(holds),
-        "h1-h2",
-        basins,
-    )
-
-
-def h2_claim(basins: dict[str, dict[str, Any]], h1: dict[str, dict[str, Any]]) -> Claim:
-    """h2: the spiral target makes the attitude converge upright (better than h1)."""
-    holds, parts = [], []
-    for name, b in basins.items():
-        holds.append(
-            b["upright_fraction"] >= 0.9
-            and b["upright_fraction"] > h1[name]["upright_fraction"] - 1e-12
-        )
-        parts.append(_basin_text(name, b))
-    return Claim(
-        "h2-upright",
-        "Eq. 44-45, Fig. 3-4",
-        "With the spiral moving target h2 the attitude (zero dynamics) converges to the upright "
-        "attitude.",
-        "; ".join(parts),
-        verdict_of(holds),
-        "h1-h2",
-        basins,
-    )
-
-
-def _basin_text(name: str, b: dict[str, Any]) -> str:
-    p = b["final_tilt_deg_percentiles"]
-    return (
-        f"{name}: {b['upright_fraction']:.0%} of {b['runs']} starts (tilt up to "
-        f"{b['max_initial_tilt_deg']:.0f} deg) end upright (< {b['upright_threshold_deg']:g} deg), "
-        f"{b['completed_fraction']:.0%} complete"
-        + ("" if p is None else f", final tilt median {p[1]:.2g}, max {p[-1]:.2g} deg")
-    )
-
-
-def h3_claim(h3: dict[str, Any]) -> Claim:
-    tracked = h3["status"] == "completed" and h3["max_tracking_error"] < 1e-3
-    unequal = abs(h3["spin_period"] - h3["orbit_period"]) > 0.01 * h3["orbit_period"]
-    return Claim(
-        "h3-circle",
-        "Sec. 4.3, Fig. 5-6",
-        "Under the circle output h3 the vehicle tracks the circle; its attitude does not settle "
-        "and its spin period differs from the orbit period.",
-        f"max tracking error {h3['max_tracking_error']:.1e} m (second half); spin period "
-        f"{h3['spin_period']:.4g} s vs orbit period {h3['orbit_period']:.4g} s; tilt varies by "
-        f"{h3['tilt_range_deg']:.3g} deg",
-        "confirmed" if tracked and unequal else "refuted",
-        "h3",
-        h3,
-    )
-
-
-def flies_claims(flight: dict[str, dict[str, Any]]) -> list[Claim]:
-    """What flies on the paper's airframe instead (the toolkit's claims, same test)."""
-    out = []
-    for key, where, statement in (
-        (
-            "relaxed_hover",
-            "toolkit (docs/control.md)",
-            "The relaxed-hover LQR about the spinning hover stabilizes the paper's airframe and "
-            "flies the paper's [0,0,0] -> [20,25,30] move.",
-        ),
-        (
-            "stabilized_output_zeroing",
-            "toolkit (docs/control.md)",
-            "Output zeroing with a stabilizing LQR outer loop on the yaw-free states flies the "
-            "same move on the same airframe.",
-        ),
-    ):
-        f = flight[key]
-        holds = (
-            f["closed_loop_stable"]
-            and f["upright_fraction"] == 1.0
-            and f["move_status"] == "completed"
-            and f["move_final_error"] < 1e-3
-        )
-        out.append(
-            Claim(
-                key.replace("_", "-"),
-                where,
-                statement,
-                f"closed-loop max Re {f['closed_loop_max_real']:+.3g} 1/s; "
-                f"{f['upright_fraction']:.0%} of {f['runs']} perturbed starts recover (< "
-                f"{f['upright_threshold_deg']:g} deg); move: {f['move_status']}, final error "
-                f"{f['move_final_error']:.1e} m, max tilt {f['move_max_tilt_deg']:.3g} deg",
-                "confirmed" if holds else "refuted",
-                "flies",
-                f,
-            )
-        )
-    return out

@@ -1,13 +1,11 @@
 """The numbers behind the claims table: each function computes one piece of evidence.
 
-Every function returns plain JSON-ready numbers (and, where a figure needs them, the analysis
-objects); the verdicts are decided from these numbers in :mod:`trirotor.reproduce.claims`.
+Every function returns a typed record of :mod:`trirotor.reproduce.evidence_types` (numbers, and
+where a figure needs them the analysis objects); the verdicts are decided from these numbers in
+:mod:`trirotor.reproduce.claims`.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
-from typing import Any
 
 import equinox as eqx
 import jax
@@ -23,6 +21,16 @@ from trirotor.model.airframe import Airframe
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.lie import relative_degree
 from trirotor.model.rotation import quaternion_from_euler
+from trirotor.reproduce.evidence_types import (
+    Basin,
+    ClosedForms,
+    Eq25Check,
+    ModelStructure,
+    MomentumRatio,
+    ReactionTorque,
+    SpinAndOrbit,
+    Theorem2Layout,
+)
 from trirotor.scenarios import Scenario, Setup
 from trirotor.simulation import simulate
 from trirotor.trajectory import Trajectory
@@ -41,20 +49,20 @@ __all__ = [
 ]
 
 
-def model_structure(airframe: Airframe, hover: Equilibrium) -> dict[str, Any]:
+def model_structure(airframe: Airframe, hover: Equilibrium) -> ModelStructure:
     """State counts of both forms and the relative degrees torque -> position and -> attitude
     (paper Sec. 2.1.3), taken at the spinning hover."""
     euler = EulerModel(airframe)
     x = jnp.asarray(hover.euler_state)
     position = position_decoupling(euler, x).degrees
     attitude = relative_degree(lambda t, z: z[6:9], euler.f, euler.g, 0.0, x)
-    return {
-        "euler_states": euler.n_states,
-        "quaternion_states": QuaternionModel(airframe).n_states,
-        "inputs": euler.n_inputs,
-        "relative_degree_position": list(position),
-        "relative_degree_attitude": list(attitude),
-    }
+    return ModelStructure(
+        euler_states=euler.n_states,
+        quaternion_states=QuaternionModel(airframe).n_states,
+        inputs=euler.n_inputs,
+        relative_degree_position=tuple(position),
+        relative_degree_attitude=tuple(attitude),
+    )
 
 
 def _free_vehicle(airframe: Airframe) -> Airframe:
@@ -74,7 +82,7 @@ def _momentum_rate_ratio(model: QuaternionModel, x: jax.Array, u: jax.Array) -> 
     return jnp.linalg.norm(dH) / jnp.linalg.norm(model.airframe.axes.T @ u)
 
 
-def reaction_torque(airframe: Airframe, *, n_points: int = 20, seed: int = 0) -> dict[str, Any]:
+def reaction_torque(airframe: Airframe, *, n_points: int = 20, seed: int = 0) -> ReactionTorque:
     """|dH/dt| / |A tau| for a free vehicle under random motor torques, per convention.
 
     Physics says 0 (the motor torque acts between rotor and body). The paper's Eq. 2 adds -tau to
@@ -83,7 +91,7 @@ def reaction_torque(airframe: Airframe, *, n_points: int = 20, seed: int = 0) ->
     """
     af = _free_vehicle(airframe)
     rng = np.random.default_rng(seed)
-    out: dict[str, Any] = {"points": n_points}
+    out: dict[str, MomentumRatio] = {}
     for reaction in ("physical", "paper"):
         model = QuaternionModel(af, reaction=reaction)
         ratios = []
@@ -93,13 +101,13 @@ def reaction_torque(airframe: Airframe, *, n_points: int = 20, seed: int = 0) ->
             x[13:] *= 500.0
             u = rng.normal(size=model.n_inputs) * 1e-3
             ratios.append(float(_momentum_rate_ratio(model, jnp.asarray(x), jnp.asarray(u))))
-        out[reaction] = {"max_ratio": max(ratios), "min_ratio": min(ratios)}
-    return out
+        out[reaction] = MomentumRatio(max_ratio=max(ratios), min_ratio=min(ratios))
+    return ReactionTorque(points=n_points, physical=out["physical"], paper=out["paper"])
 
 
 def eq25_horizontal_acceleration(
     airframe: Airframe, *, n_points: int = 20, seed: int = 0
-) -> dict[str, Any]:
+) -> Eq25Check:
     """Paper Eq. 25 against the model: x_ddot, y_ddot at random attitudes, yaws and rotor speeds.
 
     Eq. 25 writes them as a psi-rotation of thrust terms in phi, theta and the rotor speeds of
@@ -137,27 +145,25 @@ def eq25_horizontal_acceleration(
             max_psi,
             abs(np.linalg.norm(acc[3:5]) - np.linalg.norm(shifted[3:5])) / np.linalg.norm(paper),
         )
-    return {"points": n_points, "max_rel_error": max_rel, "max_psi_dependence": max_psi}
+    return Eq25Check(points=n_points, max_rel_error=max_rel, max_psi_dependence=max_psi)
 
 
-def paper_closed_forms(airframe: Airframe, hover: Equilibrium | None = None) -> dict[str, float]:
+def paper_closed_forms(airframe: Airframe, hover: Equilibrium | None = None) -> ClosedForms:
     """The paper's Eq. 26 and Eq. 29 evaluated on a symmetric trirotor, next to the relative
     equilibrium found numerically (when ``hover`` is given)."""
     values = symmetric_parameters(airframe)
     exprs = paper_equations()
-    out = {
-        "paper_Omega": float(exprs["Eq. 29 Omega*"].subs(values)),
-        "paper_yaw_rate": float(exprs["Eq. 29 psi_dot*"].subs(values)),
-        "paper_k": float(exprs["Eq. 26 k"].subs(values)),
-        "k": float(airframe.rotors[0].thrust_coefficient),
-    }
-    if hover is not None:
-        out["numeric_Omega"] = float(np.abs(hover.rotor_speeds).mean())
-        out["numeric_yaw_rate"] = float(hover.yaw_rate)
-    return out
+    return ClosedForms(
+        paper_omega=float(exprs["Eq. 29 Omega*"].subs(values)),
+        paper_yaw_rate=float(exprs["Eq. 29 psi_dot*"].subs(values)),
+        paper_k=float(exprs["Eq. 26 k"].subs(values)),
+        k=float(airframe.rotors[0].thrust_coefficient),
+        numeric_omega=None if hover is None else float(np.abs(hover.rotor_speeds).mean()),
+        numeric_yaw_rate=None if hover is None else float(hover.yaw_rate),
+    )
 
 
-def theorem2_random_layouts(n_layouts: int, *, seed: int = 0) -> list[dict[str, Any]]:
+def theorem2_random_layouts(n_layouts: int, *, seed: int = 0) -> tuple[Theorem2Layout, ...]:
     """Theorem 2 on random 3-input rigid bodies that have a true equilibrium: dim E each."""
     rows = []
     for i in range(n_layouts):
@@ -165,16 +171,16 @@ def theorem2_random_layouts(n_layouts: int, *, seed: int = 0) -> list[dict[str, 
         v = stabilizability(af)
         E = v.equilibrium_set
         rows.append(
-            {
-                "seed": seed + i,
-                "equilibrium": v.equilibrium.exists,
-                "dimension": None if E is None else E.dimension,
-                "directions": [] if E is None else list(E.directions),
-                "inputs": v.n_inputs,
-                "necessary_condition_holds": v.necessary_condition_holds,
-            }
+            Theorem2Layout(
+                seed=seed + i,
+                equilibrium=v.equilibrium.exists,
+                dimension=None if E is None else E.dimension,
+                directions=() if E is None else tuple(E.directions),
+                inputs=v.n_inputs,
+                necessary_condition_holds=v.necessary_condition_holds,
+            )
         )
-    return rows
+    return tuple(rows)
 
 
 def attitude_spread(
@@ -202,38 +208,6 @@ def tilt_deg(states: np.ndarray, hover: Equilibrium) -> np.ndarray:
     """Tilt (deg) of each quaternion state's attitude from the hover attitude (yaw ignored)."""
     tilt = jax.vmap(lambda x: tilt_from_hover(x, hover))
     return np.degrees(np.asarray(tilt(jnp.asarray(states))))
-
-
-@dataclass(frozen=True)
-class Basin:
-    """Final tilt from the upright hover attitude over a spread of initial attitudes."""
-
-    scenario: str
-    initial_tilt_deg: np.ndarray
-    final_tilt_deg: np.ndarray
-    status: list[str]
-    upright_deg: float
-
-    @property
-    def upright(self) -> np.ndarray:
-        """Runs that completed and ended within ``upright_deg`` of the upright attitude."""
-        done = np.array([s == "completed" for s in self.status])
-        return done & (self.final_tilt_deg < self.upright_deg)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Summary; the percentiles are over the completed runs (None if none completed)."""
-        finite = self.final_tilt_deg[np.isfinite(self.final_tilt_deg)]
-        return {
-            "scenario": self.scenario,
-            "runs": len(self.status),
-            "upright_fraction": float(self.upright.mean()),
-            "completed_fraction": float(np.mean([s == "completed" for s in self.status])),
-            "upright_threshold_deg": self.upright_deg,
-            "final_tilt_deg_percentiles": (
-                np.percentile(finite, [0, 50, 90, 100]).tolist() if finite.size else None
-            ),
-            "max_initial_tilt_deg": float(self.initial_tilt_deg.max()),
-        }
 
 
 def basin(
@@ -268,18 +242,18 @@ def basin(
     return Basin(scenario.name, initial, final, [r.status for r in runs], upright_deg), runs
 
 
-def spin_and_orbit(traj: Trajectory, frequency: float, *, settle: float = 0.5) -> dict[str, Any]:
+def spin_and_orbit(traj: Trajectory, frequency: float, *, settle: float = 0.5) -> SpinAndOrbit:
     """h3 (Sec. 4.3): tracking error and the body's spin period vs the target's orbit period,
     over the last ``1 - settle`` of the run."""
     keep = traj.t >= traj.t[0] + settle * (traj.t_end - traj.t[0])
     yaw = np.unwrap(traj.euler[keep, 2])
     spin_rate = (yaw[-1] - yaw[0]) / (traj.t[keep][-1] - traj.t[keep][0])
     error = np.linalg.norm(traj.position[keep] - traj.reference[keep], axis=1)
-    return {
-        "status": traj.status,
-        "max_tracking_error": float(error.max()),
-        "orbit_period": 1.0 / frequency,
-        "spin_rate": float(spin_rate),
-        "spin_period": float(2 * np.pi / abs(spin_rate)),
-        "tilt_range_deg": float(np.ptp(np.degrees(traj.euler[keep, :2]), axis=0).max()),
-    }
+    return SpinAndOrbit(
+        status=traj.status,
+        max_tracking_error=float(error.max()),
+        orbit_period=1.0 / frequency,
+        spin_rate=float(spin_rate),
+        spin_period=float(2 * np.pi / abs(spin_rate)),
+        tilt_range_deg=float(np.ptp(np.degrees(traj.euler[keep, :2]), axis=0).max()),
+    )

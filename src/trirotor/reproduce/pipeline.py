@@ -18,19 +18,33 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.figure import Figure
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.analysis.report import analyze
 from trirotor.analysis.stabilizability import stabilizability
 from trirotor.analysis.zero_dynamics import zero_dynamics, zero_dynamics_map
-from trirotor.model.airframe import preset
-from trirotor.reproduce import claims, evidence
+from trirotor.model.airframe import Airframe, preset
+from trirotor.reproduce import claims, evidence, flight_claims
+from trirotor.reproduce.evidence_types import (
+    Analyses,
+    Basin,
+    BasinEvidence,
+    EquilibriaEvidence,
+    Evidence,
+    Flight,
+    FlightEvidence,
+    FlightSummary,
+    ModelEvidence,
+    ScenarioRuns,
+    SpinAndOrbit,
+    TheoremEvidence,
+    ZeroDynamicsEvidence,
+)
+from trirotor.reproduce.figures import write_figures
 from trirotor.reproduce.render import render_html, render_markdown
 from trirotor.scenarios import load_scenario
 from trirotor.trajectory import Trajectory
-from trirotor.viz import plots
 from trirotor.viz.animation import animate
 
 __all__ = ["Budget", "Reproduction", "reproduce"]
@@ -72,7 +86,6 @@ QUICK = Budget(
     movie_seconds=2.0,
 )
 
-FIGURE_DPI = 90
 BACKEND = "numba"
 """Every closed-loop run goes through the compiled kernels (:mod:`trirotor.simulation.fast`); the
 tests
@@ -125,9 +138,7 @@ def _scenario(name: str, budget: Budget, **overrides: Any):
     return sc.with_overrides(overrides) if overrides else sc
 
 
-def _flight(
-    kind: str, budget: Budget, upright_deg: float = 1.0
-) -> tuple[dict[str, Any], Trajectory]:
+def _flight(kind: str, budget: Budget, upright_deg: float = 1.0) -> Flight:
     """A hover-stabilizing design on the paper preset: perturbed starts, then the paper's move.
 
     The perturbed starts use the move's controller before its target switch (one design)."""
@@ -146,48 +157,18 @@ def _flight(
         setup=setup,
     )
     traj = move.run(backend=BACKEND, setup=setup)
-    d = recovered.to_dict()
-    return (
-        {
-            "closed_loop_stable": setup.design.stable,
-            "closed_loop_max_real": float(setup.design.closed_loop_eigenvalues.real.max()),
-            "runs": d["runs"],
-            "upright_fraction": d["upright_fraction"],
-            "upright_threshold_deg": upright_deg,
-            "move_status": traj.status,
-            "move_final_error": float(np.linalg.norm(traj.position[-1] - traj.reference[-1])),
-            "move_max_tilt_deg": float(evidence.tilt_deg(traj.x, setup.hover).max()),
-        },
-        traj,
+    d = recovered.summary()
+    summary = FlightSummary(
+        closed_loop_stable=setup.design.stable,
+        closed_loop_max_real=float(setup.design.closed_loop_eigenvalues.real.max()),
+        runs=d.runs,
+        upright_fraction=d.upright_fraction,
+        upright_threshold_deg=upright_deg,
+        move_status=traj.status,
+        move_final_error=float(np.linalg.norm(traj.position[-1] - traj.reference[-1])),
+        move_max_tilt_deg=float(evidence.tilt_deg(traj.x, setup.hover).max()),
     )
-
-
-def _basin_figure(basins: dict[str, evidence.Basin]) -> Figure:
-    """Final tilt against initial tilt for every run of the h1 / h2 basin comparison."""
-    fig = Figure(figsize=(8, 5), layout="constrained")
-    ax = fig.add_subplot()
-    for (label, b), marker in zip(basins.items(), "os^v", strict=False):
-        done = np.isfinite(b.final_tilt_deg)
-        ax.scatter(
-            b.initial_tilt_deg[done],
-            np.maximum(b.final_tilt_deg[done], 1e-6),
-            marker=marker,
-            label=f"{label}: {b.upright.mean():.0%} upright",
-        )
-        if (~done).any():
-            ax.scatter(
-                b.initial_tilt_deg[~done],
-                np.full((~done).sum(), 180.0),
-                marker="x",
-                label=f"{label}: stopped early ({(~done).sum()})",
-            )
-    ax.axhline(next(iter(basins.values())).upright_deg, color="crimson", ls="--", lw=1)
-    ax.set_yscale("log")
-    ax.set_xlabel("initial tilt from the upright hover attitude (deg)")
-    ax.set_ylabel("final tilt (deg); x: run stopped early")
-    ax.set_title("Basin comparison of h1 (set-point) and h2 (spiral) over initial attitudes")
-    ax.legend(fontsize=8)
-    return fig
+    return Flight(summary, traj)
 
 
 def _write_json(path: Path, data: Any) -> Path:
@@ -203,13 +184,6 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, complex):
         return [value.real, value.imag]
     raise TypeError(f"not JSON-serialisable: {type(value).__name__}")
-
-
-def _save_figure(fig: Figure, folder: Path, name: str) -> list[Path]:
-    paths = [folder / f"{name}.png", folder / f"{name}.svg"]
-    for p in paths:
-        fig.savefig(p, dpi=FIGURE_DPI)
-    return paths
 
 
 STEPS = (
@@ -256,8 +230,8 @@ _BASINS = (
 )
 
 
-def _basins(budget: Budget) -> dict[tuple[str, str], evidence.Basin]:
-    out = {}
+def _basins(budget: Budget) -> BasinEvidence:
+    out: dict[str, dict[str, Basin]] = {"h1": {}, "h2": {}}
     for output, name, airframe in _BASINS:
         overrides: dict[str, Any] = {
             "airframe": airframe,
@@ -266,74 +240,91 @@ def _basins(budget: Budget) -> dict[tuple[str, str], evidence.Basin]:
         }
         if "switch" in load_scenario(name).data["reference"]:
             overrides["reference.switch.time"] = 1e9  # the basin is about the first target
-        out[output, airframe], _ = evidence.basin(
+        out[output][airframe], _ = evidence.basin(
             load_scenario(name).with_overrides(overrides),
             budget.basin_runs,
             max_tilt_deg=budget.basin_tilt_deg,
             backend=BACKEND,
         )
-    return out
+    return BasinEvidence(h1=out["h1"], h2=out["h2"])
 
 
-def _figures(folder: Path, r: dict[str, Any]) -> list[Path]:
-    trajs, flights = r["trajectories"], r["flights"]
-    files = []
-    for name, make, traj in (
-        ("fig3_spiral_3d", plots.fig3_trajectory_3d, trajs["h2-spiral"]),
-        ("fig4_spiral", plots.fig4_time_histories, trajs["h2-spiral"]),
-        ("fig5_circle", plots.fig5_circle_time_histories, trajs["h3-circle"]),
-        ("fig6_circle_3d", plots.fig6_circle_3d, trajs["h3-circle"]),
-        ("h1_paper_airframe", plots.fig4_time_histories, trajs["h1-paper-airframe"]),
-        ("relaxed_hover_move", plots.fig4_time_histories, flights["relaxed_hover"][1]),
-        ("relaxed_hover_move_3d", plots.fig3_trajectory_3d, flights["relaxed_hover"][1]),
-        (
-            "stabilized_oz_move",
-            plots.fig4_time_histories,
-            flights["stabilized_output_zeroing"][1],
-        ),
-    ):
-        files += _save_figure(make(traj), folder, name)
-    markers = {
-        n: (float(af.body_drag[0, 0]), float(af.inertia[0, 0]))
-        for n, af in ((n, preset(n)) for n in ("paper", "stable", "balanced"))
-    }
-    files += _save_figure(
-        plots.zero_dynamics_map_figure(r["zero_dynamics_map"], markers), folder, "zero_dynamics_map"
+def _model_and_equilibria(
+    paper: Airframe, analyses: Analyses
+) -> tuple[ModelEvidence, EquilibriaEvidence]:
+    model = ModelEvidence(
+        structure=evidence.model_structure(paper, analyses.physical.relative_equilibrium),
+        reaction=evidence.reaction_torque(paper),
     )
-    files += _save_figure(
-        plots.singular_values_figure(
-            r["verdicts"]["balanced"].equilibrium_set, r["reports"]["physical"].controllability
-        ),
-        folder,
-        "singular_values",
+    equilibria = EquilibriaEvidence(
+        eq25=evidence.eq25_horizontal_acceleration(paper),
+        balanced=evidence.paper_closed_forms(preset("balanced")),
+        closed_forms={
+            name: evidence.paper_closed_forms(rep.airframe, rep.relative_equilibrium)
+            for name, rep in analyses.by_name().items()
+        },
     )
-    basins = {f"{o}, {a} preset": b for (o, a), b in r["basins"].items()}
-    files += _save_figure(_basin_figure(basins), folder, "basins_h1_h2")
-    return files
+    return model, equilibria
 
 
-def _claims(r: dict[str, Any]) -> list[claims.Claim]:
-    reports = r["reports"]
-    basins = {key: b.to_dict() for key, b in r["basins"].items()}
-    by_output = {o: {a: b for (out, a), b in basins.items() if out == o} for o in ("h1", "h2")}
-    closed = {
-        name: evidence.paper_closed_forms(rep.airframe, rep.relative_equilibrium)
-        for name, rep in reports.items()
-    }
+def _theorems(analyses: Analyses, budget: Budget) -> TheoremEvidence:
+    return TheoremEvidence(
+        paper=analyses.physical.verdict,
+        balanced=stabilizability(preset("balanced")),
+        layouts=evidence.theorem2_random_layouts(budget.theorem2_layouts),
+        quadrotor=stabilizability(preset("quadrotor")),
+    )
+
+
+def _zero_dynamics(paper: Airframe, stable: Airframe, budget: Budget) -> ZeroDynamicsEvidence:
+    n = budget.map_points
+    return ZeroDynamicsEvidence(
+        stable=zero_dynamics(stable, find_relative_equilibrium(stable)),
+        map=zero_dynamics_map(
+            paper, ("d_r", np.geomspace(1e-4, 1e-1, n)), ("j", np.geomspace(1e-4, 5e-3, n))
+        ),
+    )
+
+
+def _scenarios(budget: Budget) -> tuple[ScenarioRuns, SpinAndOrbit]:
+    def run(name: str) -> Trajectory:
+        return _scenario(name, budget).run(backend=BACKEND)
+
+    runs = ScenarioRuns(
+        h1_setpoint=run("h1-setpoint"),
+        h1_paper_airframe=run("h1-paper-airframe"),
+        h2_spiral=run("h2-spiral"),
+        h3_circle=run("h3-circle"),
+    )
+    h3 = load_scenario("h3-circle").data["reference"]
+    return runs, evidence.spin_and_orbit(runs.h3_circle, float(h3["frequency"]))
+
+
+def _flights(budget: Budget) -> FlightEvidence:
+    return FlightEvidence(
+        relaxed_hover=_flight("relaxed_hover", budget),
+        stabilized_output_zeroing=_flight("stabilized_output_zeroing", budget),
+    )
+
+
+def _claims(ev: Evidence) -> list[claims.Claim]:
+    reports = ev.analyses.by_name()
+    h1 = {name: b.summary() for name, b in ev.basins.h1.items()}
+    h2 = {name: b.summary() for name, b in ev.basins.h2.items()}
     return [
-        *claims.model_claims(r["structure"]),
-        claims.reaction_claim(r["reaction"]),
-        claims.eq25_claim(r["eq25"]),
-        claims.eq26_claim(reports, evidence.paper_closed_forms(preset("balanced"))),
-        *claims.eq29_claims(reports, closed),
-        claims.theorem1_claim(r["verdicts"]),
-        claims.theorem2_claim(r["layouts"], {"quadrotor": r["quadrotor"]}),
+        *claims.model_claims(ev.model.structure),
+        claims.reaction_claim(ev.model.reaction),
+        claims.eq25_claim(ev.equilibria.eq25),
+        claims.eq26_claim(reports, ev.equilibria.balanced),
+        *claims.eq29_claims(reports, ev.equilibria.closed_forms),
+        claims.theorem1_claim(ev.theorems.verdicts),
+        claims.theorem2_claim(ev.theorems.layouts, {"quadrotor": ev.theorems.quadrotor}),
         claims.eq30_claim(reports),
-        claims.zero_dynamics_claim(reports, r["zero_dynamics_stable"]),
-        claims.h1_claim(by_output["h1"]),
-        claims.h2_claim(by_output["h2"], by_output["h1"]),
-        claims.h3_claim(r["h3"]),
-        *claims.flies_claims({k: v[0] for k, v in r["flights"].items()}),
+        claims.zero_dynamics_claim(reports, ev.zero_dynamics.stable),
+        flight_claims.h1_claim(h1),
+        flight_claims.h2_claim(h2, h1),
+        flight_claims.h3_claim(ev.h3),
+        *flight_claims.flies_claims(ev.flights),
     ]
 
 
@@ -342,59 +333,33 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
     figures.mkdir()
     data.mkdir()
     paper, stable = preset("paper"), preset("stable")
-    r: dict[str, Any] = {}
     with _Steps(list(STEPS), show) as steps:
-        r["reports"] = steps.run(
+        analyses = steps.run(
             STEPS[0],
-            lambda: {
-                "physical": analyze(paper, reaction="physical"),
-                "paper's Eq. 2": analyze(paper, reaction="paper"),
-            },
+            lambda: Analyses(
+                physical=analyze(paper, reaction="physical"),
+                paper_reaction=analyze(paper, reaction="paper"),
+            ),
         )
-        hover = r["reports"]["physical"].relative_equilibrium
-
-        def structure() -> None:
-            r["structure"] = evidence.model_structure(paper, hover)
-            r["reaction"] = evidence.reaction_torque(paper)
-            r["eq25"] = evidence.eq25_horizontal_acceleration(paper)
-
-        steps.run(STEPS[1], structure)
-
-        def theorems() -> None:
-            r["verdicts"] = {
-                "paper": r["reports"]["physical"].verdict,
-                "balanced": stabilizability(preset("balanced")),
-            }
-            r["layouts"] = evidence.theorem2_random_layouts(budget.theorem2_layouts)
-            r["quadrotor"] = stabilizability(preset("quadrotor"))
-
-        steps.run(STEPS[2], theorems)
-
-        def zero_dynamics_step() -> None:
-            r["zero_dynamics_stable"] = zero_dynamics(stable, find_relative_equilibrium(stable))
-            n = budget.map_points
-            r["zero_dynamics_map"] = zero_dynamics_map(
-                paper, ("d_r", np.geomspace(1e-4, 1e-1, n)), ("j", np.geomspace(1e-4, 5e-3, n))
-            )
-
-        steps.run(STEPS[3], zero_dynamics_step)
-
-        def scenarios() -> None:
-            names = ("h1-setpoint", "h1-paper-airframe", "h2-spiral", "h3-circle")
-            r["trajectories"] = {n: _scenario(n, budget).run(backend=BACKEND) for n in names}
-            h3 = load_scenario("h3-circle").data["reference"]
-            r["h3"] = evidence.spin_and_orbit(
-                r["trajectories"]["h3-circle"], float(h3["frequency"])
-            )
-
-        steps.run(STEPS[4], scenarios)
-        r["basins"] = steps.run(STEPS[5], lambda: _basins(budget))
-        r["flights"] = steps.run(
-            STEPS[6],
-            lambda: {k: _flight(k, budget) for k in ("relaxed_hover", "stabilized_output_zeroing")},
+        model, equilibria = steps.run(STEPS[1], lambda: _model_and_equilibria(paper, analyses))
+        theorems = steps.run(STEPS[2], lambda: _theorems(analyses, budget))
+        zero = steps.run(STEPS[3], lambda: _zero_dynamics(paper, stable, budget))
+        scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget))
+        basins = steps.run(STEPS[5], lambda: _basins(budget))
+        flights = steps.run(STEPS[6], lambda: _flights(budget))
+        ev = Evidence(
+            analyses=analyses,
+            model=model,
+            equilibria=equilibria,
+            theorems=theorems,
+            zero_dynamics=zero,
+            scenarios=scenarios,
+            h3=h3_numbers,
+            basins=basins,
+            flights=flights,
         )
-        files = steps.run(STEPS[7], lambda: _figures(figures, r))
-        h3 = r["trajectories"]["h3-circle"]
+        files = steps.run(STEPS[7], lambda: write_figures(figures, ev))
+        h3 = ev.scenarios.h3_circle
         files.append(
             steps.run(
                 STEPS[8],
@@ -406,21 +371,22 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
 
         def report() -> list[claims.Claim]:
             runs = {
-                **r["trajectories"],
-                "relaxed-hover-move": r["flights"]["relaxed_hover"][1],
-                "stabilized-oz-move": r["flights"]["stabilized_output_zeroing"][1],
+                **scenarios.by_name(),
+                "relaxed-hover-move": flights.relaxed_hover.move,
+                "stabilized-oz-move": flights.stabilized_output_zeroing.move,
             }
             files.extend(traj.save(data / f"{name}.nc") for name, traj in runs.items())
-            table = _claims(r)
+            table = _claims(ev)
+            label = "quick" if budget is QUICK else "full"
             analysis = {
-                "budget": "quick" if budget is QUICK else "full",
+                "budget": label,
                 "claims": [c.to_dict() for c in table],
-                "analyses": {k: rep.to_dict() for k, rep in r["reports"].items()},
+                "analyses": {k: rep.to_dict() for k, rep in ev.analyses.by_name().items()},
             }
             files.append(_write_json(work / "analysis.json", analysis))
             pngs = {p.stem for p in figures.glob("*.png")}
-            files.append(render_markdown(work / "report.md", table, analysis, pngs))
-            files.append(render_html(work / "report.html", table, analysis, figures))
+            files.append(render_markdown(work / "report.md", table, label, pngs))
+            files.append(render_html(work / "report.html", table, label, figures))
             return table
 
         table = steps.run(STEPS[9], report)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import base64
 import html
 from pathlib import Path
-from typing import Any
 
 from trirotor.files import write_text_atomic
 from trirotor.reproduce.claims import Claim
@@ -90,13 +89,11 @@ def claims_markdown(claims: list[Claim], link_prefix: str = "") -> str:
     return "\n".join(rows) + "\n"
 
 
-def render_markdown(
-    path: Path, claims: list[Claim], analysis: dict[str, Any], figures: set[str]
-) -> Path:
+def render_markdown(path: Path, claims: list[Claim], budget: str, figures: set[str]) -> Path:
     """report.md: the claims table, then one section per kind of evidence."""
     parts = [
         "# trirotor: the paper reproduced\n",
-        f"Budget: {analysis['budget']}. Every verdict below is computed from the numbers in "
+        f"Budget: {budget}. Every verdict below is computed from the numbers in "
         "`analysis.json`; figures are in `figures/`, trajectories in `data/`.\n",
         "## Claims\n",
         claims_markdown(claims),
@@ -123,7 +120,7 @@ section { margin-top: 2em; }
 """
 
 
-def render_html(path: Path, claims: list[Claim], analysis: dict[str, Any], figures: Path) -> Path:
+def render_html(path: Path, claims: list[Claim], budget: str, figures: Path) -> Path:
     """report.html: one page, no external resources (figures as base64 PNG data URIs)."""
     esc = html.escape
     rows = "\n".join(
@@ -155,7 +152,7 @@ def render_html(path: Path, claims: list[Claim], analysis: dict[str, Any], figur
 <html lang="en"><head><meta charset="utf-8">
 <title>trirotor: the paper reproduced</title><style>{_STYLE}</style></head>
 <body><h1>trirotor: the paper reproduced</h1>
-<p>Budget: {esc(analysis["budget"])}. Every verdict is computed from the numbers in
+<p>Budget: {esc(budget)}. Every verdict is computed from the numbers in
 analysis.json (beside this page); trajectories are in data/, the movie is movie.mp4.</p>
 <h2 id="claims">Claims</h2>
 <table id="claims-table"><thead><tr><th>paper</th><th>claim</th><th>computed</th>
