@@ -189,7 +189,10 @@ REFERENCES = [
 
 @pytest.mark.parametrize("ref", REFERENCES, ids=lambda r: type(r).__name__)
 def test_reference_derivatives_equal_autodiff(ref):
-    from trirotor.simulation.fast.references import encode_reference, reference_derivatives
+    from trirotor.simulation.fast import compile_model
+    from trirotor.simulation.fast.references import encode_reference
+
+    reference_derivatives = compile_model(3).module.reference_derivatives
 
     d1 = lambda t: jax.jvp(ref, (t,), (jnp.ones_like(t),))[1]  # noqa: E731
     d2 = lambda t: jax.jvp(d1, (t,), (jnp.ones_like(t),))[1]  # noqa: E731
@@ -197,7 +200,7 @@ def test_reference_derivatives_equal_autodiff(ref):
     derivatives = jax.jit(lambda t: jnp.stack([ref(t), d1(t), d2(t), d3(t)]))
     out = np.zeros((12, 3))
     rp = encode_reference(ref)
-    # 5.0 and 8.0 are the ends of the minimum-jerk blend, 50.0 the step: JAX's ties
+    # 5.0 and 8.0 are the ends of the minimum-jerk blend, 50.0 the step: the branch after
     for t in (0.0, 1.3, 4.99, 5.0, 6.5, 8.0, 9.7, 49.9, 50.0, 51.0):
         reference_derivatives(t, rp, out)
         expected = np.asarray(derivatives(jnp.asarray(t)))
@@ -208,16 +211,16 @@ def test_stabilized_output_zeroing_law_matches_reference(h2_spiral, rng):
     """The kernel's StabilizedOutputZeroing u(t, x) is the JAX law's (gains need no design here:
     the law is checked, not the loop)."""
     from trirotor.control.relaxed_hover import StabilizedOutputZeroing
-    from trirotor.simulation.fast import lower
+    from trirotor.simulation.fast import compile_model
 
     _, inner, x0 = h2_spiral
     r_star = np.concatenate([np.zeros(6), rng.normal(size=8) * 0.1])
     law = StabilizedOutputZeroing(
         inner=inner, K=jnp.asarray(rng.normal(size=(3, 14))), r_star=jnp.asarray(r_star),
-        max_error=0.5,
+        max_error=jnp.asarray(0.5),
     )  # fmt: skip
     reference = eqx.filter_jit(lambda t, x: law(t, x))
-    lowered = lower(law)
+    lowered = compile_model(inner.model, controller=law).lower(law)
     for t in (0.0, 3.7, 49.0, 50.0, 63.2):
         x = (
             x0
@@ -231,16 +234,17 @@ def test_stabilized_output_zeroing_law_matches_reference(h2_spiral, rng):
 
 
 def test_lower_rejects_unsupported_controllers():
-    from trirotor.simulation.fast import lower
+    from trirotor.control.base import Feedback
+    from trirotor.simulation.fast import compile_model
 
-    with pytest.raises(ValueError, match="function is not supported by the numba backend"):
-        lower(lambda t, x: x[:3])
+    with pytest.raises(ValueError, match="Feedback has no law the numba backend can trace"):
+        compile_model(3, controller=Feedback(lambda t, x: x[:3]))
 
     class Unknown:
         pass
 
-    with pytest.raises(ValueError, match="Unknown is not supported"):
-        lower(Unknown())
+    with pytest.raises(ValueError, match="Unknown has no law the numba backend can trace"):
+        compile_model(3, controller=Unknown())
     plant = QuaternionModel(preset("paper"))
     with pytest.raises(ValueError, match="solver: 'dopri8' is not available"):
         simulate(plant, None, np.r_[np.zeros(6), 1, 0, 0, 0, np.zeros(3), np.ones(3)], (0, 1),

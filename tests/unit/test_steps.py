@@ -20,6 +20,8 @@ import pytest
 from trirotor import QuaternionModel, preset
 from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.control import Circle, SetPoint, Spiral, Switched
+from trirotor.control.base import Controller, Law
+from trirotor.control.references import Reference
 from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate
 from trirotor.simulation.steps import closed_loop_jumps, fixed_step_grid
@@ -88,9 +90,11 @@ def test_jump_times_are_where_r_or_its_first_three_derivatives_jump():
 
 
 def test_closed_loop_jumps_gathers_references_and_extra_times():
-    class WithReference:
-        def __init__(self, reference):
-            self.reference = reference
+    class WithReference(Controller):
+        reference: Reference
+
+        def law(self, xp, t, x, signals):
+            return Law(None, x[0:3], x[0:3])
 
     a, b = SetPoint([0.0, 0.0, 0.0]), SetPoint([1.0, 0.0, 0.0])
     controllers = [

@@ -10,35 +10,28 @@ makes the chains sigma = [h_i, L_f h_i, ..., L_f^(r_i-1) h_i] (paper Eq. 31-32) 
 system sigma_dot = (A - B K) sigma of Eq. 37-41. This is the paper's Eq. 34 with the standard sign
 (the paper writes u = alpha^-1 (beta - v) and indexes alpha transposed, Eq. 36). K comes from an
 LQ design on the chains (python-control) or from pole placement. The law is only defined where
-alpha is regular: :meth:`OutputZeroing.alpha_rcond` measures it, and the simulator stops a run
-(event ``alpha_singular``) before alpha is ever inverted near singularity.
+alpha is regular: ``singularity_margin`` measures it, and the simulators stop a run (event
+``alpha_singular``) before alpha is ever inverted near singularity.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import control
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from trirotor.control.base import Controller, Law, Signals
+from trirotor.control.outputs import PositionOutput
 from trirotor.control.references import Reference
 from trirotor.model.dynamics import RotorcraftModel
-from trirotor.model.lie import lie_derivatives, relative_degree
+from trirotor.model.lie import decoupling_terms, relative_degree
 
 __all__ = ["OutputZeroing", "PositionOutput", "chain_matrices", "output_zeroing"]
-
-
-class PositionOutput(eqx.Module):
-    """h(t, x) = xi - r(t): position error to a reference (paper Eq. 43-44)."""
-
-    reference: Reference
-
-    def __call__(self, t: Array, x: Array) -> Float[Array, 3]:
-        return x[0:3] - self.reference(t)
 
 
 def chain_matrices(degrees: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -53,53 +46,35 @@ def chain_matrices(degrees: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-class OutputZeroing(eqx.Module):
+class OutputZeroing(Controller):
     """u(t, x) = alpha^-1 (-K sigma - beta) for the output ``output`` of ``model``."""
 
     model: RotorcraftModel
     output: eqx.Module
     K: Float[Array, "m r"]
     degrees: tuple[int, ...] = eqx.field(static=True)
+    watches_decoupling = True
 
     @property
     def reference(self) -> Reference | None:
         """The output's target, if it has one (``PositionOutput``)."""
         return getattr(self.output, "reference", None)
 
-    def _lie(self) -> list:
-        return lie_derivatives(self.output, self.model.f, max(self.degrees))
+    def law(self, xp: Any, t: Any, x: Any, signals: Signals) -> Law:
+        sigma, alpha, beta = signals.decoupling(self.output, self.model, self.degrees)
+        starts = np.cumsum((0, *self.degrees[:-1]))
+        return Law(M=alpha, w=-self.K @ sigma - beta, y=sigma[starts])
+
+    def _terms(self, t: Array, x: Array) -> tuple[Array, Array, Array]:
+        return decoupling_terms(self.output, self.model.f, self.model.g, self.degrees, t, x)
 
     def sigma(self, t: Array, x: Array) -> Array:
         """The chain states sigma(t, x) (Eq. 32)."""
-        hs = self._lie()
-        values = [hs[k](t, x) for k in range(max(self.degrees))]
-        return jnp.concatenate(
-            [jnp.stack([values[k][i] for k in range(r)]) for i, r in enumerate(self.degrees)]
-        )
+        return self._terms(t, x)[0]
 
     def alpha_beta(self, t: Array, x: Array) -> tuple[Array, Array]:
         """alpha (p x m) and beta (p,) of y^(r) = beta + alpha u (Eq. 35-36)."""
-        hs = self._lie()
-        f, g = self.model.affine(x)
-        t = jnp.asarray(t, dtype=float)
-        alphas, betas = {}, {}
-        for r in set(self.degrees):
-            L = hs[r - 1]
-            betas[r] = jax.jvp(L, (t, x), (jnp.ones_like(t), f))[1]
-            alphas[r] = jax.vmap(lambda v, L=L: jax.jvp(lambda z: L(t, z), (x,), (v,))[1])(g.T).T
-        alpha = jnp.stack([alphas[r][i] for i, r in enumerate(self.degrees)])
-        beta = jnp.stack([betas[r][i] for i, r in enumerate(self.degrees)])
-        return alpha, beta
-
-    def alpha_rcond(self, t: Array, x: Array) -> Array:
-        """sigma_min(alpha) / sigma_max(alpha): 0 where the law is undefined."""
-        s = jnp.linalg.svd(self.alpha_beta(t, x)[0], compute_uv=False)
-        return s[-1] / s[0]
-
-    def __call__(self, t: Array, x: Array) -> Array:
-        alpha, beta = self.alpha_beta(t, x)
-        v = -self.K @ self.sigma(t, x)
-        return jnp.linalg.solve(alpha, v - beta)
+        return self._terms(t, x)[1:]
 
     @property
     def closed_loop_matrix(self) -> np.ndarray:

@@ -1,13 +1,15 @@
 """Position references for output zeroing (paper Eq. 43-45, Sec. 4.3).
 
-A reference is a frozen pytree with ``__call__(t) -> (3,)``; the output-zeroing law takes its time
-derivatives (up to the relative degree, 3) by autodiff, exactly.
+A reference is a frozen pytree whose ``target(xp, t)`` is written once against an array
+namespace (:mod:`trirotor.model.algebra`): ``__call__(t)`` runs it in JAX, where the laws take its
+time derivatives by autodiff, and the fast path traces it into sympy and generates its derivatives
+(:mod:`trirotor.simulation.fast.references`).
 """
 
 from __future__ import annotations
 
 import abc
-from typing import Literal
+from typing import Any, Literal
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -20,8 +22,12 @@ class Reference(eqx.Module):
     """A position target r(t) (m) in the inertial frame."""
 
     @abc.abstractmethod
+    def target(self, xp: Any, t: Any) -> Any:
+        """The target position at time t (s), in the array namespace ``xp``."""
+
     def __call__(self, t: Array) -> Float[Array, 3]:
         """The target position at time t (s)."""
+        return self.target(jnp, t)
 
     def jump_times(self) -> tuple[float, ...]:
         """Times (s) where r or one of its first three derivatives jumps (none: smooth).
@@ -40,14 +46,14 @@ class SetPoint(Reference):
     def __init__(self, position):
         self.position = jnp.asarray(position, dtype=float)
 
-    def __call__(self, t: Array) -> Array:
+    def target(self, xp: Any, t: Any) -> Any:
         return self.position + 0.0 * t
 
 
-def spiral_radius(t: Array, radius: Array, rho: Array, delta: Array) -> Array:
+def spiral_radius(t: Array, radius: Array, rho: Array, delta: Array, xp: Any = jnp) -> Array:
     """A(t) = -k (2/pi) atan(rho (t - delta)) + k with k = r_o / 2 (paper Eq. 45)."""
     k = radius / 2.0
-    return -k * (2.0 / jnp.pi) * jnp.arctan(rho * (t - delta)) + k
+    return -k * (2.0 / xp.pi) * xp.arctan(rho * (t - delta)) + k
 
 
 class Spiral(Reference):
@@ -69,10 +75,10 @@ class Spiral(Reference):
         self.rho = jnp.asarray(rho, dtype=float)
         self.delta = jnp.asarray(delta, dtype=float)
 
-    def __call__(self, t: Array) -> Array:
-        A = spiral_radius(t, self.radius, self.rho, self.delta)
-        w = 2.0 * jnp.pi * self.frequency * t
-        return self.center + jnp.stack([A * jnp.cos(w), -A * jnp.sin(w), 0.0 * t])
+    def target(self, xp: Any, t: Any) -> Any:
+        A = spiral_radius(t, self.radius, self.rho, self.delta, xp)
+        w = 2.0 * xp.pi * self.frequency * t
+        return self.center + xp.stack([A * xp.cos(w), -A * xp.sin(w), 0.0 * t])
 
 
 class Circle(Reference):
@@ -90,16 +96,17 @@ class Circle(Reference):
         self.radius = jnp.asarray(radius, dtype=float)
         self.frequency = jnp.asarray(frequency, dtype=float)
 
-    def __call__(self, t: Array) -> Array:
-        w = 2.0 * jnp.pi * self.frequency * t
-        return self.center + self.radius * jnp.stack([jnp.cos(w), -jnp.sin(w), 0.0 * t])
+    def target(self, xp: Any, t: Any) -> Any:
+        w = 2.0 * xp.pi * self.frequency * t
+        return self.center + self.radius * xp.stack([xp.cos(w), -xp.sin(w), 0.0 * t])
 
 
 class Switched(Reference):
     """``before`` until ``time``, then ``after`` (the paper switches [0,0,0] -> [20,25,30] at 50 s).
 
     ``shaping="step"`` switches at once, as the paper does (a step in a relative-degree-3 output);
-    ``"minimum_jerk"`` blends with s = 10 u^3 - 15 u^4 + 6 u^5, u = (t - time) / duration.
+    ``"minimum_jerk"`` blends with s = 10 u^3 - 15 u^4 + 6 u^5, u = (t - time) / duration, for
+    0 <= u < 1 (s = 0 before, 1 after). At the switch time itself the target is the one after.
     """
 
     before: Reference
@@ -118,12 +125,16 @@ class Switched(Reference):
         self.duration = jnp.asarray(duration, dtype=float)
         self.shaping = shaping
 
-    def __call__(self, t: Array) -> Array:
+    def target(self, xp: Any, t: Any) -> Any:
+        return self.combine(xp, t, self.before.target(xp, t), self.after.target(xp, t))
+
+    def combine(self, xp: Any, t: Any, before: Any, after: Any) -> Any:
+        """The target from the positions of ``before`` and ``after`` at t."""
         if self.shaping == "step":
-            return jnp.where(t < self.time, self.before(t), self.after(t))
-        u = jnp.clip((t - self.time) / self.duration, 0.0, 1.0)
-        s = u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
-        return (1.0 - s) * self.before(t) + s * self.after(t)
+            return xp.where(t < self.time, before, after)
+        u = (t - self.time) / self.duration
+        s = xp.where(u < 0.0, 0.0, xp.where(u < 1.0, u**3 * (10.0 - 15.0 * u + 6.0 * u**2), 1.0))
+        return (1.0 - s) * before + s * after
 
     def jump_times(self) -> tuple[float, ...]:
         """The switch time (r jumps), or for minimum jerk its start and end (r''' jumps there:

@@ -20,15 +20,15 @@ reference can be shaped (:class:`~trirotor.control.references.Switched`, minimum
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
-import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
 from trirotor.analysis.controllability import Linearization, linearize
 from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium, vertical_in_body
+from trirotor.control.base import Controller, Law, Signals
 from trirotor.control.lqr import LQRDesign, lqr
 from trirotor.control.output_zeroing import OutputZeroing, PositionOutput, output_zeroing
 from trirotor.control.references import Reference, SetPoint
@@ -47,30 +47,30 @@ __all__ = [
 ]
 
 
-def _yaw(psi: Array) -> Array:
-    c, s = jnp.cos(psi), jnp.sin(psi)
-    return jnp.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+def _yaw(xp: Any, c: Any, s: Any) -> Any:
+    """Rz(psi) from its cosine and sine."""
+    return xp.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def yaw_frame_state(reference: Reference, t: Array, x: Array) -> tuple[Array, Array]:
-    """(r, psi): the yaw-free state of a quaternion state x relative to the target r(t).
+def yaw_frame_state(xp: Any, x: Any, r: Any, r_dot: Any) -> tuple[Any, Any, Any]:
+    """(r, cos psi, sin psi): the yaw-free state of a quaternion state x relative to the target
+    r(t) with velocity r_dot(t).
 
     r = [Rz^T (xi - r), Rz^T (xi_dot - r_dot), phi, theta, phi_dot, theta_dot, psi_dot, Omega].
     """
-    eta = euler_from_quaternion(x[6:10])
-    eta_dot = euler_rate_matrix(eta) @ x[10:13]
-    target, target_rate = jax.jvp(reference, (t,), (jnp.ones_like(t),))
-    Rt = _yaw(eta[2]).T
-    r = jnp.concatenate(
-        [Rt @ (x[0:3] - target), Rt @ (x[3:6] - target_rate), eta[0:2], eta_dot, x[13:]]
-    )
-    return r, eta[2]
+    eta = euler_from_quaternion(x[6:10], xp)
+    eta_dot = euler_rate_matrix(eta, xp) @ x[10:13]
+    c, s = xp.cos(eta[2]), xp.sin(eta[2])
+    Rt = _yaw(xp, c, s).T
+    state = xp.concatenate([Rt @ (x[0:3] - r), Rt @ (x[3:6] - r_dot), eta[0:2], eta_dot, x[13:]])
+    return state, c, s
 
 
-def _carrot(dr: Array, max_error: float) -> Array:
+def _carrot(xp: Any, dr: Any, max_error: Any) -> Any:
+    """dr with its position part clipped to ``max_error`` metres."""
     e = dr[0:3]
-    scale = jnp.minimum(1.0, max_error / jnp.maximum(jnp.linalg.norm(e), 1e-300))
-    return dr.at[0:3].set(scale * e)
+    scale = xp.minimum(1.0, max_error / xp.maximum(xp.linalg.norm(e), 1e-300))
+    return xp.concatenate([scale * e, dr[3:]])
 
 
 @dataclass(frozen=True)
@@ -139,38 +139,41 @@ def _hover(model: QuaternionModel, equilibrium: Equilibrium | None) -> Equilibri
     return eq
 
 
-class RelaxedHover(eqx.Module):
+class RelaxedHover(Controller):
     """u = u* - K (r - r*) about the spinning hover, r the yaw-free state (see module doc)."""
 
     reference: Reference
     K: Float[Array, "m r"]
     r_star: Float[Array, " r"]
     u_star: Float[Array, " m"]
-    max_error: float = eqx.field(static=True)
+    max_error: Float[Array, ""]
 
-    def __call__(self, t: Array, x: Array) -> Array:
-        r, _ = yaw_frame_state(self.reference, jnp.asarray(t, dtype=float), x)
-        return self.u_star - self.K @ _carrot(r - self.r_star, self.max_error)
+    def law(self, xp: Any, t: Any, x: Any, signals: Signals) -> Law:
+        r, r_dot = signals.reference(1)
+        state, _, _ = yaw_frame_state(xp, x, r, r_dot)
+        u = self.u_star - self.K @ _carrot(xp, state - self.r_star, self.max_error)
+        return Law(M=None, w=u, y=x[0:3] - r)
 
 
-class StabilizedOutputZeroing(eqx.Module):
+class StabilizedOutputZeroing(Controller):
     """Exact output linearization inside, an LQR on all yaw-free states outside."""
 
     inner: OutputZeroing
     K: Float[Array, "m r"]
     r_star: Float[Array, " r"]
-    max_error: float = eqx.field(static=True)
+    max_error: Float[Array, ""]
 
     @property
     def reference(self) -> Reference:
         return self.inner.output.reference
 
-    def __call__(self, t: Array, x: Array) -> Array:
-        t = jnp.asarray(t, dtype=float)
-        r, psi = yaw_frame_state(self.reference, t, x)
-        v = _yaw(psi) @ (-self.K @ _carrot(r - self.r_star, self.max_error))
-        alpha, beta = self.inner.alpha_beta(t, x)
-        return jnp.linalg.solve(alpha, v - beta)
+    def law(self, xp: Any, t: Any, x: Any, signals: Signals) -> Law:
+        r, r_dot = signals.reference(1)
+        state, c, s = yaw_frame_state(xp, x, r, r_dot)
+        v = _yaw(xp, c, s) @ (-self.K @ _carrot(xp, state - self.r_star, self.max_error))
+        inner = self.inner
+        _, alpha, beta = signals.decoupling(inner.output, inner.model, inner.degrees)
+        return Law(M=alpha, w=v - beta, y=x[0:3] - r)
 
 
 @dataclass(frozen=True)
@@ -215,7 +218,7 @@ def relaxed_hover(
         K=jnp.asarray(lq.K),
         r_star=jnp.asarray(eq.reduced_state),
         u_star=jnp.asarray(eq.torques),
-        max_error=float(max_error),
+        max_error=jnp.asarray(max_error, dtype=float),
     )
     return Design(controller, lin, lq.closed_loop_eigenvalues, eq)
 
@@ -253,7 +256,7 @@ def stabilized_output_zeroing(
         inner=inner,
         K=jnp.asarray(lq.K),
         r_star=jnp.asarray(eq.reduced_state),
-        max_error=float(max_error),
+        max_error=jnp.asarray(max_error, dtype=float),
     )
     return Design(controller, lin, lq.closed_loop_eigenvalues, eq)
 

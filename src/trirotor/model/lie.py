@@ -28,6 +28,7 @@ __all__ = [
     "Decoupling",
     "Output",
     "decoupling",
+    "decoupling_terms",
     "input_lie_derivative",
     "lie_derivative",
     "lie_derivatives",
@@ -118,34 +119,53 @@ class Decoupling:
     """sigma(t, x) = [h_1, L_f h_1, ..., L_f^(r_1-1) h_1, h_2, ...] (paper Eq. 31-32)."""
 
 
+def decoupling_terms(
+    h: Output,
+    f: Callable[[Array], Array],
+    g: Callable[[Array], Array],
+    degrees: Sequence[int],
+    t: Array,
+    x: Array,
+) -> tuple[Array, Array, Array]:
+    """(sigma, alpha, beta) at (t, x) for the given relative degrees (paper Eq. 31-36).
+
+    sigma = [h_1, L_f h_1, ..., L_f^(r_1-1) h_1, h_2, ...] (Eq. 32), alpha_ij = L_g_j L_f^(r_i-1)
+    h_i and beta_i = L_f^(r_i) h_i (Eq. 35-36), each by forward-mode autodiff.
+    """
+    degrees = tuple(int(r) for r in degrees)
+    hs = lie_derivatives(h, f, max(degrees))
+    t = jnp.asarray(t, dtype=float)
+    values = [hs[k](t, x) for k in range(max(degrees))]
+    gx = g(x)
+    alphas, betas = {}, {}
+    for r in set(degrees):
+        L = hs[r - 1]
+        betas[r] = jax.jvp(L, (t, x), (jnp.ones_like(t), f(x)))[1]
+        alphas[r] = jax.vmap(lambda v, L=L: jax.jvp(lambda z: L(t, z), (x,), (v,))[1])(gx.T).T
+    sigma = jnp.concatenate(
+        [jnp.stack([values[k][i] for k in range(r)]) for i, r in enumerate(degrees)]
+    )
+    alpha = jnp.stack([alphas[r][i] for i, r in enumerate(degrees)])
+    beta = jnp.stack([betas[r][i] for i, r in enumerate(degrees)])
+    return sigma, alpha, beta
+
+
 def decoupling(
     h: Output,
     f: Callable[[Array], Array],
     g: Callable[[Array], Array],
     degrees: Sequence[int],
 ) -> Decoupling:
-    """Decoupling matrix and drift term for the given relative degrees (paper Eq. 35-36).
+    """Decoupling matrix and drift term for the given relative degrees (paper Eq. 35-36), as
+    jitted functions of (t, x) of :func:`decoupling_terms`.
 
-    alpha, beta and chains are ``jax.jit``-ed: a call outside a trace compiles the nested
-    derivatives once (0.8 s for the trirotor's alpha) instead of dispatching their thousands of
-    primitives one at a time (6.5 s); inside a trace they inline as usual.
+    A call outside a trace compiles the nested derivatives once (0.8 s for the trirotor's alpha)
+    instead of dispatching their thousands of primitives one at a time (6.5 s); inside a trace
+    they inline as usual.
     """
     degrees = tuple(int(r) for r in degrees)
-    top = max(degrees)
-    hs = lie_derivatives(h, f, top)
 
-    def alpha(t: Array, x: Array) -> Array:
-        by_order = {r: input_lie_derivative(hs[r - 1], g)(t, x) for r in set(degrees)}
-        return jnp.stack([by_order[r][i] for i, r in enumerate(degrees)])
+    def term(k: int):
+        return jax.jit(lambda t, x: decoupling_terms(h, f, g, degrees, t, x)[k])
 
-    def beta(t: Array, x: Array) -> Array:
-        by_order = {r: hs[r](t, x) for r in set(degrees)}
-        return jnp.stack([by_order[r][i] for i, r in enumerate(degrees)])
-
-    def chains(t: Array, x: Array) -> Array:
-        values = [jnp.stack([hs[k](t, x)[i] for k in range(r)]) for i, r in enumerate(degrees)]
-        return jnp.concatenate(values)
-
-    return Decoupling(
-        degrees=degrees, alpha=jax.jit(alpha), beta=jax.jit(beta), chains=jax.jit(chains)
-    )
+    return Decoupling(degrees=degrees, alpha=term(1), beta=term(2), chains=term(0))

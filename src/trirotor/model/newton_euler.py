@@ -34,7 +34,7 @@ import sympy as sp
 from trirotor.model.dynamics import Reaction, RotorDrag
 from trirotor.model.parameters import ROTOR_FIELDS, SCALAR_FIELDS
 
-__all__ = ["Program", "SymbolicModel", "lie_derivative", "symbolic_model"]
+__all__ = ["Program", "SymbolicModel", "lie_derivative", "output_terms", "symbolic_model"]
 
 Assignment = tuple[sp.Symbol, sp.Expr]
 
@@ -77,6 +77,7 @@ def lie_derivative(
     program: Program,
     tangent: Mapping[sp.Symbol, sp.Expr],
     prefix: str,
+    known: dict[sp.Symbol, sp.Expr] | None = None,
 ) -> Program:
     """Forward-mode derivative of ``program`` along ``tangent`` (symbol -> its rate).
 
@@ -85,9 +86,14 @@ def lie_derivative(
     d|O|/dO = sign(O) is written |O| / O, which cancels in O |O| (the thrust, Eq. 4).
     The tangent may also give the rate of an intermediate, for an identity its expression
     would reach only after simplification; that expression is then not differentiated.
+    ``known``, if given, holds rates of intermediates from an earlier pass along the same
+    tangent; it is read and extended with this pass's rates.
     """
     rates: dict[sp.Symbol, sp.Expr] = {s: sp.sympify(v) for s, v in tangent.items() if v != 0}
     given = set(tangent)
+    if known is not None:
+        rates.update(known)
+        given |= set(known)
     builder = _Builder(prefix)
 
     def rate(expr: sp.Expr) -> sp.Expr:
@@ -102,6 +108,8 @@ def lie_derivative(
         r = rate(e)
         if r != 0:
             rates[s] = builder.let(s.name, r)
+    if known is not None:
+        known.update({s: r for s, r in rates.items() if s not in tangent})
     return Program(
         assignments=program.assignments + tuple(builder.assignments),
         outputs=tuple(rate(o) for o in program.outputs),
@@ -129,6 +137,12 @@ class SymbolicModel:
     parameters: tuple[sp.Symbol, ...]
     rhs: Program
     position_terms: Program
+    drift: Program
+    """f(x) = F(x, 0): the drift's intermediates, then its 13 + n outputs (named symbols)."""
+    rotation: tuple[sp.Symbol, ...]
+    """The 9 intermediates of R(e) in ``drift`` (row major); along f, R_dot = R [omega_r]x."""
+    input_columns: tuple[tuple[sp.Expr, ...], ...]
+    """g_k = dF/du_k, k = 1..n, in the state symbols (the model is affine in u)."""
 
 
 def _sym_matrix(sym: Mapping[str, sp.Symbol], name: str) -> sp.Matrix:
@@ -222,10 +236,12 @@ def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> 
     R_dot = R * _skew(sp.Matrix(state[10:13]))
     tangent = {**dict(zip(state, drift, strict=True)), **dict(zip(R, R_dot, strict=True))}
     along_f = lie_derivative(base, tangent, "f_")
+    columns = [
+        tuple(lie_derivative(rhs_program, {tau[k]: 1}, f"g{k}_").flattened()) for k in range(n)
+    ]
     alpha_columns = []
     for k in range(n):
-        g_k = lie_derivative(rhs_program, {tau[k]: 1}, f"g{k}_").flattened()
-        column = lie_derivative(base, dict(zip(state, g_k, strict=True)), f"a{k}_")
+        column = lie_derivative(base, dict(zip(state, columns[k], strict=True)), f"a{k}_")
         alpha_columns.append(column)
     # One program: the drift's intermediates once, then each derivative's own rates.
     assignments = list(along_f.assignments)
@@ -234,6 +250,7 @@ def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> 
         assignments += [(s, e) for s, e in column.assignments if s not in seen]
     alpha = [alpha_columns[k].outputs[i] for i in range(3) for k in range(n)]
     position_terms = Program(tuple(assignments), (*base.outputs, *along_f.outputs, *alpha))
+    f = b0.let_vector("f", drift)
     return SymbolicModel(
         n_rotors=n,
         reaction=reaction,
@@ -243,4 +260,51 @@ def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> 
         parameters=params,
         rhs=rhs_program,
         position_terms=position_terms,
+        drift=Program(tuple(b0.assignments), tuple(f)),
+        rotation=tuple(R),
+        input_columns=tuple(columns),
     )
+
+
+def output_terms(
+    model: SymbolicModel,
+    h: Sequence[sp.Expr],
+    degrees: Sequence[int],
+    t: sp.Symbol,
+    signals: Mapping[sp.Symbol, sp.Expr],
+    prefix: str,
+) -> Program:
+    """sigma, beta and alpha of an output h(t, x) as a program (paper Eq. 31-36).
+
+    h may depend on t and on signals whose rates ``signals`` gives (a reference's r, r', ...:
+    r -> r'). L_f^k h are forward-mode derivatives along the drift, with t at rate 1 and R_dot =
+    R [omega_r]x; alpha_ij = L_g_j L_f^(r_i - 1) h_i. Outputs: sigma (sum r, chain by chain),
+    beta (p), alpha (p x n, row major).
+    """
+    n = model.n_rotors
+    x = model.state
+    R = sp.Matrix(3, 3, list(model.rotation))
+    R_dot = R * _skew(sp.Matrix(x[10:13]))
+    tangent = {**dict(zip(x, model.drift.outputs, strict=True)), t: sp.Integer(1), **signals}
+    tangent |= dict(zip(model.rotation, R_dot, strict=True))
+    top = max(degrees)
+    program = Program(model.drift.assignments, tuple(sp.sympify(e) for e in h))
+    levels, programs, known = [list(program.outputs)], [program], {}
+    for k in range(top):
+        program = lie_derivative(program, tangent, f"{prefix}f{k}_", known)
+        levels.append(list(program.outputs))
+        programs.append(program)
+    assignments = list(program.assignments)
+    seen = {s for s, _ in assignments}
+    alpha = []
+    for i, r in enumerate(degrees):
+        base = Program(programs[r - 1].assignments, (levels[r - 1][i],))
+        for j in range(n):
+            g = dict(zip(x, model.input_columns[j], strict=True))
+            column = lie_derivative(base, g, f"{prefix}g{i}{j}_")
+            assignments += [(s, e) for s, e in column.assignments if s not in seen]
+            seen |= {s for s, _ in column.assignments}
+            alpha.append(column.outputs[0])
+    sigma = [levels[k][i] for i, r in enumerate(degrees) for k in range(r)]
+    beta = [levels[r][i] for i, r in enumerate(degrees)]
+    return Program(tuple(assignments), (*sigma, *beta, *alpha))

@@ -1,10 +1,16 @@
 """Attitude kinematics: ZYX Euler angles (paper Eq. 6-8) and quaternions (Eq. 16-20).
 
+Each function takes the array namespace ``xp`` (``jax.numpy`` by default, or
+:data:`trirotor.model.algebra.sym` to trace it into sympy), so the conventions are written once for
+the JAX models, the control laws and the generated kernels.
+
 Quaternions are scalar first, e = (e0, e1, e2, e3) = (w, x, y, z) as in the paper. Every rotation
 matrix maps body-frame components to inertial-frame components (paper Eq. 7: omega_0 = R omega_r).
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import jax.numpy as jnp
 from jaxtyping import Array, Float
@@ -21,19 +27,19 @@ __all__ = [
 ]
 
 
-def skew(v: Float[Array, 3]) -> Float[Array, "3 3"]:
+def skew(v: Float[Array, 3], xp: Any = jnp) -> Float[Array, "3 3"]:
     """The matrix [v]x with [v]x w = v x w."""
     x, y, z = v
-    return jnp.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return xp.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def rotation_matrix_from_euler(eta: Float[Array, 3]) -> Float[Array, "3 3"]:
+def rotation_matrix_from_euler(eta: Float[Array, 3], xp: Any = jnp) -> Float[Array, "3 3"]:
     """R = Rz(psi) Ry(theta) Rx(phi) for eta = (phi, theta, psi), paper Eq. 6."""
     phi, theta, psi = eta
-    cf, sf = jnp.cos(phi), jnp.sin(phi)
-    ct, st = jnp.cos(theta), jnp.sin(theta)
-    cp, sp = jnp.cos(psi), jnp.sin(psi)
-    return jnp.array(
+    cf, sf = xp.cos(phi), xp.sin(phi)
+    ct, st = xp.cos(theta), xp.sin(theta)
+    cp, sp = xp.cos(psi), xp.sin(psi)
+    return xp.array(
         [
             [cp * ct, -cf * sp + cp * sf * st, sf * sp + cf * cp * st],
             [ct * sp, cf * cp + sf * sp * st, -cp * sf + cf * sp * st],
@@ -42,46 +48,46 @@ def rotation_matrix_from_euler(eta: Float[Array, 3]) -> Float[Array, "3 3"]:
     )
 
 
-def body_rate_matrix(eta: Float[Array, 3]) -> Float[Array, "3 3"]:
+def body_rate_matrix(eta: Float[Array, 3], xp: Any = jnp) -> Float[Array, "3 3"]:
     """T(phi, theta) with omega_r = T eta_dot (body angular velocity), paper Eq. 8."""
     phi, theta = eta[0], eta[1]
-    cf, sf = jnp.cos(phi), jnp.sin(phi)
-    ct, st = jnp.cos(theta), jnp.sin(theta)
-    return jnp.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
+    cf, sf = xp.cos(phi), xp.sin(phi)
+    ct, st = xp.cos(theta), xp.sin(theta)
+    return xp.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
 
 
-def euler_rate_matrix(eta: Float[Array, 3]) -> Float[Array, "3 3"]:
+def euler_rate_matrix(eta: Float[Array, 3], xp: Any = jnp) -> Float[Array, "3 3"]:
     """T(phi, theta)^-1, so eta_dot = T^-1 omega_r; singular at cos(theta) = 0."""
     phi, theta = eta[0], eta[1]
-    cf, sf = jnp.cos(phi), jnp.sin(phi)
-    ct, tt = jnp.cos(theta), jnp.tan(theta)
-    return jnp.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
+    cf, sf = xp.cos(phi), xp.sin(phi)
+    ct, tt = xp.cos(theta), xp.tan(theta)
+    return xp.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
 
 
-def rotation_matrix_from_quaternion(e: Float[Array, 4]) -> Float[Array, "3 3"]:
+def rotation_matrix_from_quaternion(e: Float[Array, 4], xp: Any = jnp) -> Float[Array, "3 3"]:
     """Rotation matrix of e / |e| (scalar first), body to inertial.
 
     Written in the homogeneous form R = I + 2 (e0 [v]x + [v]x^2) / |e|^2, so a quaternion that
     has drifted off the unit sphere still gives an orthogonal matrix.
     """
     e0, v = e[0], e[1:]
-    V = skew(v)
-    return jnp.eye(3) + 2.0 * (e0 * V + V @ V) / jnp.dot(e, e)
+    V = skew(v, xp)
+    return xp.eye(3) + 2.0 * (e0 * V + V @ V) / xp.dot(e, e)
 
 
-def quaternion_rate_matrix(e: Float[Array, 4]) -> Float[Array, "4 3"]:
+def quaternion_rate_matrix(e: Float[Array, 4], xp: Any = jnp) -> Float[Array, "4 3"]:
     """E(e) with e_dot = E(e) omega_r / 2 on the unit sphere, the 4x3 block of paper Eq. 20."""
     e0, e1, e2, e3 = e
-    return jnp.array([[-e1, -e2, -e3], [e0, -e3, e2], [e3, e0, -e1], [-e2, e1, e0]])
+    return xp.array([[-e1, -e2, -e3], [e0, -e3, e2], [e3, e0, -e1], [-e2, e1, e0]])
 
 
-def quaternion_from_euler(eta: Float[Array, 3]) -> Float[Array, 4]:
+def quaternion_from_euler(eta: Float[Array, 3], xp: Any = jnp) -> Float[Array, 4]:
     """Unit quaternion (scalar first) of the ZYX Euler angles eta = (phi, theta, psi)."""
     half = 0.5 * eta
-    cf, sf = jnp.cos(half[0]), jnp.sin(half[0])
-    ct, st = jnp.cos(half[1]), jnp.sin(half[1])
-    cp, sp = jnp.cos(half[2]), jnp.sin(half[2])
-    return jnp.array(
+    cf, sf = xp.cos(half[0]), xp.sin(half[0])
+    ct, st = xp.cos(half[1]), xp.sin(half[1])
+    cp, sp = xp.cos(half[2]), xp.sin(half[2])
+    return xp.array(
         [
             cp * ct * cf + sp * st * sf,
             cp * ct * sf - sp * st * cf,
@@ -91,10 +97,10 @@ def quaternion_from_euler(eta: Float[Array, 3]) -> Float[Array, 4]:
     )
 
 
-def euler_from_quaternion(e: Float[Array, 4]) -> Float[Array, 3]:
+def euler_from_quaternion(e: Float[Array, 4], xp: Any = jnp) -> Float[Array, 3]:
     """ZYX Euler angles (phi, theta, psi) of e / |e|, theta in [-pi/2, pi/2]."""
-    w, x, y, z = e / jnp.linalg.norm(e)
-    phi = jnp.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = jnp.arcsin(jnp.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    psi = jnp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return jnp.array([phi, theta, psi])
+    w, x, y, z = e / xp.linalg.norm(e)
+    phi = xp.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = xp.arcsin(xp.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    psi = xp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return xp.array([phi, theta, psi])

@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.control.output_zeroing import OutputZeroing
+from trirotor.control.base import as_controller
 from trirotor.model.airframe import unnamed
 from trirotor.model.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
 from trirotor.simulation.steps import closed_loop_jumps, fixed_step_grid
@@ -108,8 +108,8 @@ class _Run(eqx.Module):
 
         def alpha_singular(t, x, args, **kwargs):
             low = jnp.min(jnp.abs(x[13:])) < self.rotor_floor
-            if isinstance(self.controller, OutputZeroing):
-                low = low | (self.controller.alpha_rcond(t, x) < o.alpha_rcond)
+            if self.controller is not None:
+                low = low | (self.controller.singularity_margin(t, x) < o.alpha_rcond)
             return low
 
         def non_finite(t, x, args, **kwargs):
@@ -162,9 +162,15 @@ class _Run(eqx.Module):
         ys = jnp.where(valid[:, None], sol.ys, sol.ys[last])
         times = jnp.where(valid, sol.ts, sol.ts[last])
         u = jax.vmap(self.torques)(times, ys)
+        if self.controller is None:
+            y = r = jnp.zeros((len(times), 0))
+        else:
+            y = jax.vmap(self.controller.observe)(times, ys)
+            ref = self.controller.reference
+            r = jnp.zeros((len(times), 0)) if ref is None else jax.vmap(ref)(times)
         mask = jnp.stack([sol.event_mask[k] for k in EVENTS])
         max_steps = sol.result == diffrax.RESULTS.max_steps_reached
-        return times, ys, u, valid, mask, max_steps
+        return times, ys, u, y, r, valid, mask, max_steps
 
 
 @eqx.filter_jit
@@ -183,17 +189,6 @@ def _solve_ensemble(dynamic: _Run, static: _Run, x0s, t0, t1, ts, steps):
         return eqx.combine(d, static).solve(x0, t0, t1, ts, steps)
 
     return jax.vmap(one)(dynamic, x0s)
-
-
-def _outputs(controller: Any, times: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(output, reference) along a run: the controller's output h(t, x) for output zeroing, the
-    position error xi - r(t) for other controllers with a reference, else empty."""
-    ref = getattr(controller, "reference", None)
-    none = np.zeros((len(times), 0))
-    r = np.asarray(jax.vmap(ref)(jnp.asarray(times))) if ref is not None else none
-    if isinstance(controller, OutputZeroing):
-        return np.asarray(jax.vmap(controller.output)(jnp.asarray(times), jnp.asarray(ys))), r
-    return (ys[:, 0:3] - r if ref is not None else none), r
 
 
 def _message(status: str, t_end: float, x_end: np.ndarray, floor: float) -> str:
@@ -215,17 +210,16 @@ def _message(status: str, t_end: float, x_end: np.ndarray, floor: float) -> str:
     return f"completed at t = {t_end:.4f} s"
 
 
-def _trajectories(results, controllers, floors, record) -> list[Trajectory]:
+def _trajectories(results, floors, record) -> list[Trajectory]:
     out = []
     results = [np.asarray(r) for r in results]
-    for (times, ys, u, valid, mask, max_steps), controller, floor in zip(
-        zip(*results, strict=True), controllers, floors, strict=True
+    for (times, ys, u, h, r, valid, mask, max_steps), floor in zip(
+        zip(*results, strict=True), floors, strict=True
     ):
         n = int(valid.sum())
-        times, ys, u = times[:n], ys[:n], u[:n]
+        times, ys, u, h, r = times[:n], ys[:n], u[:n], h[:n], r[:n]
         fired = [name for name, m in zip(EVENTS, mask, strict=True) if m]
         status = fired[0] if fired else ("max_steps" if max_steps else "completed")
-        h, r = _outputs(controller, times, ys)
         out.append(
             Trajectory(
                 t=times,
@@ -335,6 +329,7 @@ def simulate(
         the event time, with ``status`` and ``message`` saying why.
     """
     _check_backend(backend)
+    controller = as_controller(controller)
     opts, plant, x0, t0, t1, ts = _prepare(model, x0, t_span, saveat, options)
     run, floor = _run(plant, controller, x0, opts)
     jumps = closed_loop_jumps([controller], t0, t1, jump_times)
@@ -352,9 +347,9 @@ def simulate(
     args = (jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts), _steps(opts, jumps, t0, t1))
     if x0.ndim == 2:
         results = _solve_batch(run, jnp.asarray(x0), *args)
-        return _trajectories(results, [controller] * len(x0), [floor] * len(x0), record)
+        return _trajectories(results, [floor] * len(x0), record)
     results = [np.asarray(r)[None] for r in _solve_one(run, jnp.asarray(x0), *args)]
-    return _trajectories(results, [controller], [floor], record)[0]
+    return _trajectories(results, [floor], record)[0]
 
 
 def simulate_ensemble(
@@ -381,6 +376,7 @@ def simulate_ensemble(
             f"models, controllers, x0s: need equal lengths, got {len(models)}, "
             f"{len(controllers)}, {len(x0s)}"
         )
+    controllers = [as_controller(c) for c in controllers]
     prepared = [_prepare(m, x, t_span, saveat, options) for m, x in zip(models, x0s, strict=True)]
     opts, _, _, t0, t1, ts = prepared[0]
     runs, floors = [], []
@@ -421,4 +417,4 @@ def simulate_ensemble(
         dynamic, static, x0, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts),
         _steps(opts, jumps, t0, t1),
     )  # fmt: skip
-    return _trajectories(results, list(controllers), floors, record)
+    return _trajectories(results, floors, record)

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from trirotor.control.base import as_controller
+
 __all__ = ["closed_loop_jumps", "fixed_step_count", "fixed_step_grid"]
 
 
@@ -31,14 +33,14 @@ def closed_loop_jumps(
     controllers: Iterable[Any], t0: float, t1: float, extra: Sequence[float] = ()
 ) -> np.ndarray:
     """Sorted distinct jump times in (t0, t1]: ``extra`` and those of each controller's
-    ``reference`` (:meth:`~trirotor.control.references.Reference.jump_times`)."""
+    law (:meth:`~trirotor.control.base.Controller.jump_times`)."""
     times = {float(t) for t in extra}
     if not all(math.isfinite(t) for t in times):
         raise ValueError(f"jump_times: must be finite, got {sorted(times)}")
     for controller in controllers:
-        reference = getattr(controller, "reference", None)
-        if reference is not None:
-            times.update(reference.jump_times())
+        law = as_controller(controller)
+        if law is not None:
+            times.update(law.jump_times())
     return np.array(sorted(t for t in times if t0 < t <= t1), dtype=np.float64)
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
@@ -140,7 +141,8 @@ def generate_kernel(
     """Source of ``def name(*inputs, *outputs)`` for numba.
 
     Args:
-        inputs: (array argument, its element symbols) pairs; element i of the array is symbol i.
+        inputs: (array argument, its element symbols) pairs; element i of the array is symbol i
+            (a 2-D grid of symbols reads a 2-D array, a single symbol a scalar argument).
         program: the intermediates and the outputs to write.
         outputs: (array argument, index texts) pairs, consuming ``program.outputs`` in order,
             e.g. ``("out", ["0", "1", ...])`` or ``("alpha", ["0, 0", "0, 1", ...])``.
@@ -172,7 +174,14 @@ def generate_kernel(
     args = ", ".join([a for a, _ in inputs] + [a for a, _ in outputs])
     lines = [DECORATOR, f"def {name}({args}):", f'    """{doc}"""']
     for array, symbols in inputs:
-        lines += [f"    {s.name} = {array}[{i}]" for i, s in enumerate(symbols) if s in used]
+        grid = np.asarray(symbols, dtype=object)
+        for index in np.ndindex(grid.shape):
+            if grid[index] not in used or grid[index].name == array:
+                continue
+            if grid.ndim == 0:  # a scalar argument
+                lines.append(f"    {grid[index].name} = {array}")
+            else:
+                lines.append(f"    {grid[index].name} = {array}[{', '.join(map(str, index))}]")
     lines += [f"    {s.name} = {printer.doprint(e)}" for s, e in body]
     k = 0
     for array, indices in outputs:

@@ -24,26 +24,29 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numba
 import numpy as np
+import sympy as sp
 
 from trirotor.model import parameters
 from trirotor.model.airframe import Airframe
 from trirotor.model.dynamics import Reaction, RotorcraftModel, RotorDrag
 from trirotor.model.parameters import parameter_vector
+from trirotor.simulation.fast.references import REFERENCE_SIZE
 
-__all__ = ["CompiledModel", "cache_dir", "compile_model", "kernel_source"]
+__all__ = ["CompiledModel", "LoweredController", "cache_dir", "compile_model", "kernel_source"]
 
 GENERATOR_VERSION = 3
 _HERE = Path(__file__).parent
 # What generates a kernel module, names and imports it (numba's cache records the module's name)
 # or is compiled into it: a change to any of them is a new key.
 _MODEL = _HERE.parents[1] / "model"
-_SOURCES = (
-    "codegen", "controllers", "kernels", "linalg", "references", "tableaus", "template",
-)  # fmt: skip
-_MODEL_SOURCES = ("newton_euler", "parameters")
+_SOURCES = ("codegen", "kernels", "linalg", "lowering", "references", "tableaus", "template")
+_MODEL_SOURCES = ("algebra", "newton_euler", "parameters", "rotation")
+_CONTROL = _HERE.parents[1] / "control"
+_CONTROL_SOURCES = ("base", "output_zeroing", "outputs", "references", "relaxed_hover")
 
 
 def cache_dir() -> Path:
@@ -56,7 +59,7 @@ def _read(name: str, folder: Path = _HERE) -> str:
     return (folder / f"{name}.py").read_text(encoding="utf-8")
 
 
-def _key(n_rotors: int, reaction: str, rotor_drag: str) -> str:
+def _key(n_rotors: int, reaction: str, rotor_drag: str, extra: tuple[str, ...]) -> str:
     inputs = {
         "generator": GENERATOR_VERSION,
         "n_rotors": n_rotors,
@@ -66,20 +69,30 @@ def _key(n_rotors: int, reaction: str, rotor_drag: str) -> str:
         "numpy": np.__version__,
         "sympy": importlib.metadata.version("sympy"),  # not imported: a cached module needs none
         "sources": {name: _read(name) for name in _SOURCES}
-        | {name: _read(name, _MODEL) for name in _MODEL_SOURCES},
+        | {name: _read(name, _MODEL) for name in _MODEL_SOURCES}
+        | {f"control.{name}": _read(name, _CONTROL) for name in _CONTROL_SOURCES},
+        "extra_laws": list(extra),
     }
     text = json.dumps(inputs, sort_keys=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
 
 
-def kernel_source(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> tuple[str, dict]:
-    """(source of the kernel module, floating point operation counts of its kernels)."""
+def kernel_source(
+    n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, laws: tuple[Any, ...] = ()
+) -> tuple[str, dict]:
+    """(source of the kernel module, floating point operation counts of its kernels).
+
+    The module holds the model's ``rhs``, the reference kernels and one kernel per law: the
+    built-in laws (:func:`~trirotor.simulation.fast.lowering.builtin_laws`), then ``laws``.
+    """
     from trirotor.model.newton_euler import symbolic_model
     from trirotor.simulation.fast.codegen import (  # sympy: only to generate
         Invariants,
         generate_invariants,
         generate_kernel,
     )
+    from trirotor.simulation.fast.lowering import JET, T, builtin_laws, trace_law
+    from trirotor.simulation.fast.references import REFERENCE_SIZE, reference_source
 
     m = symbolic_model(n_rotors, reaction, rotor_drag)
     n = n_rotors
@@ -102,9 +115,41 @@ def kernel_source(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> t
             ("beta0", ["0", "1", "2"]),
             ("alpha", [f"{i}, {j}" for i in range(3) for j in range(n)]),
         ],
-        "Position output: acc = xi_ddot(x), beta0 = L_f xi_ddot, alpha = L_g xi_ddot, so "
-        "y''' = beta0 - r''' + alpha u (paper Eq. 35-36).",
+        "Position output: acc = xi_ddot(x), beta0 = L_f xi_ddot, alpha = L_g xi_ddot (paper "
+        "Eq. 35-36); the laws' kernels derive these terms by output_terms, and tests check "
+        "both against autodiff.",
         invariants,
+    )
+    flops = {"rhs": rhs.flops, "position_terms": terms.flops}
+    specs = [trace_law(c, m, f"L{k + 1}_") for k, c in enumerate((*builtin_laws(n), *laws))]
+    sources, calls = [], []
+    for k, spec in enumerate(specs, start=1):
+        unused = [sp.Symbol(f"unused_{i}") for i in range(REFERENCE_SIZE)]
+        matrix = [f"{i}, {j}" for i in range(n) for j in range(n)] if spec.decoupled else []
+        outputs = [("M", matrix), ("w", [str(i) for i in range(n)])]
+        outputs.append(("y", [str(i) for i in range(spec.n_outputs)]))
+        kernel = generate_kernel(
+            f"law_{k}",
+            [("t", T), ("x", m.state), ("cp", [*unused, *spec.leaves]), ("p", m.parameters),
+             ("jet", JET)],
+            spec.program,
+            outputs,
+            f"{spec.name}: w, M (if decoupled: u = M^-1 w) and the output y (law {k}).",
+            invariants,
+        )  # fmt: skip
+        sources.append(kernel.source)
+        flops[f"law_{k}"] = kernel.flops
+        offset = REFERENCE_SIZE + len(spec.leaves)
+        calls.append(
+            f"    {'if' if k == 1 else 'elif'} kind == {k}:\n"
+            f"        law_{k}(t, x, cp, cp[{offset}:], jet, M, w, y)"
+        )
+    dispatcher = (
+        '@njit(cache=True, error_model="numpy", _nrt=False)\n'
+        "def law(kind, t, x, cp, jet, M, w, y):\n"
+        '    """w, M and y of the law ``kind`` (1, 2, ...; LAW_NAMES)."""\n'
+        + "\n".join(calls)
+        + "\n"
     )
     derived = generate_invariants(
         "kernel_parameters",
@@ -112,15 +157,27 @@ def kernel_source(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> t
         "The kernels' parameter vector: p (PARAMETER_NAMES), then the parameter-only "
         "subexpressions of the kernels (DERIVED).",
     )
-    flops = {"rhs": rhs.flops, "position_terms": terms.flops}
     names = parameters.parameter_names(n)
+    table = {
+        "LAW_NAMES": ("none", *(s.name for s in specs)),
+        "LAW_KEYS": ("", *(s.key for s in specs)),
+        "LAW_DECOUPLED": (False, *(s.decoupled for s in specs)),
+        "LAW_WATCHES": (False, *(s.watches for s in specs)),
+        "LAW_OUTPUTS": (0, *(s.n_outputs for s in specs)),
+        "LAW_HAS_MODEL": (False, *(s.has_model for s in specs)),
+    }
     header = (
         "\n\n# ---------------------------------------------------------------- generated model\n"
         f"N_ROTORS = {n}\nREACTION = {reaction!r}\nROTOR_DRAG = {rotor_drag!r}\n"
         f"PARAMETER_NAMES = {names!r}\nN_PARAMETERS = {len(invariants.symbols)}\n"
-        f"DERIVED = {tuple(str(e) for _, e in invariants.derived)!r}\nFLOPS = {flops!r}\n\n\n"
+        f"DERIVED = {tuple(str(e) for _, e in invariants.derived)!r}\nFLOPS = {flops!r}\n"
+        + "".join(f"{name} = {value!r}\n" for name, value in table.items())
+        + "\n\n"
     )
-    source = "\n\n".join([_read("template") + header + derived, rhs.source, terms.source])
+    source = "\n\n".join(
+        [_read("template") + header + derived, rhs.source, terms.source, reference_source(),
+         *sources, dispatcher]
+    )  # fmt: skip
     return source, flops
 
 
@@ -185,6 +242,74 @@ class CompiledModel:
         self.rhs(np.asarray(x, dtype=np.float64), np.asarray(u, dtype=np.float64), p, out)
         return out
 
+    def lower(self, controller: Any) -> LoweredController:
+        """The law code and run-time vector cp of ``controller`` in this module (None: zero
+        torque).
+
+        Raises:
+            ValueError: if the module has no kernel of the controller's structure, or the law's
+                model has other conventions than this module's.
+        """
+        from trirotor.simulation.fast.lowering import law_key, lower_law
+
+        if controller is None:
+            return LoweredController(0, np.zeros(REFERENCE_SIZE), 0, False, self)
+        keys = self.module.LAW_KEYS
+        key = law_key(controller)
+        if key not in keys:
+            raise ValueError(
+                f"controller: no kernel of its structure ({type(controller).__name__}) in this "
+                "module; every run of a batch must have the same controller structure"
+            )
+        kind = keys.index(key)
+        lowered = lower_law(controller)
+        params = lowered.params
+        if self.module.LAW_HAS_MODEL[kind]:
+            model = lowered.model
+            own = (model.n_inputs, model.reaction, model.rotor_drag)
+            if own != (self.n_rotors, self.reaction, self.rotor_drag):
+                raise ValueError(
+                    f"controller: its model (rotors, reaction, rotor_drag) = {own} differs from "
+                    f"the plant's {(self.n_rotors, self.reaction, self.rotor_drag)}; the numba "
+                    "backend runs both in one kernel module"
+                )
+            params = np.concatenate([params, self.parameters(model.airframe)])
+        has_reference = controller.reference is not None
+        return LoweredController(kind, params, self.module.LAW_OUTPUTS[kind], has_reference, self)
+
+
+@dataclass(frozen=True)
+class LoweredController:
+    """A controller as the kernels take it: its law code in a module and its vector cp.
+
+    Attributes:
+        kind: the law's code in ``kernels`` (0: zero torque).
+        params: cp, float64: the encoded reference, the controller's leaves, the kernel
+            parameters of the law's model (:mod:`trirotor.simulation.fast.lowering`).
+        n_outputs: entries of the output y the run records.
+        has_reference: whether the run records a reference r(t).
+        kernels: the module.
+    """
+
+    kind: int
+    params: np.ndarray
+    n_outputs: int
+    has_reference: bool
+    kernels: CompiledModel
+
+    @property
+    def name(self) -> str:
+        return self.kernels.module.LAW_NAMES[self.kind]
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        """u(t, x) by the kernel (for checks; simulations call it inside the integrator)."""
+        x = np.asarray(x, dtype=np.float64)
+        n = x.shape[0] - 13
+        module = self.kernels.module
+        u = np.empty(n)
+        module.control(self.kind, float(t), x, self.params, u, module.workspace(n))
+        return u
+
 
 def _import(path: Path, name: str) -> ModuleType:
     """Import the kernel module at ``path`` as ``name``.
@@ -206,16 +331,21 @@ def _import(path: Path, name: str) -> ModuleType:
     return module
 
 
+_EXTRA_LAWS: dict[str, Any] = {}
+"""Controllers by law key, whose structures have modules of their own (see compile_model)."""
+
+
 @functools.cache
 def _compile(
-    n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, folder: str
+    n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, folder: str, extra: tuple[str, ...]
 ) -> CompiledModel:
-    key = _key(n_rotors, reaction, rotor_drag)
+    key = _key(n_rotors, reaction, rotor_drag, extra)
     name = f"trirotor_kernels_n{n_rotors}_{reaction}_{rotor_drag}_{key}"
     path = Path(folder) / f"{name}.py"
     generated = not path.exists()
     if generated:
-        source, _ = kernel_source(n_rotors, reaction, rotor_drag)
+        laws = tuple(_EXTRA_LAWS[k] for k in extra)
+        source, _ = kernel_source(n_rotors, reaction, rotor_drag, laws)
         _write_once(path, source)
     return CompiledModel(n_rotors, reaction, rotor_drag, path, _import(path, name), generated)
 
@@ -224,12 +354,18 @@ def compile_model(
     model: RotorcraftModel | int,
     reaction: Reaction = "physical",
     rotor_drag: RotorDrag = "absolute",
+    *,
+    controller: Any = None,
 ) -> CompiledModel:
     """The kernel module for ``model`` (or a rotor count and conventions), generated on first use.
 
-    numba compiles each kernel on its first call, or loads it from its disk cache; see
-    :func:`warm_up` in :mod:`trirotor.simulation.fast.simulate` to do that ahead of time.
+    The module holds the built-in laws; ``controller``, if its structure is not one of them,
+    selects a module that also holds its law (generated once per structure). numba compiles
+    each kernel on its first call, or loads it from its disk cache; see :func:`warm_up` in
+    :mod:`trirotor.simulation.fast.simulate` to do that ahead of time.
     """
+    from trirotor.simulation.fast.lowering import builtin_keys, law_key
+
     if isinstance(model, RotorcraftModel):
         n, reaction, rotor_drag = model.n_inputs, model.reaction, model.rotor_drag
     else:
@@ -240,4 +376,14 @@ def compile_model(
         raise ValueError(f"rotor_drag: must be 'absolute' or 'relative', got {rotor_drag!r}")
     if n < 1:
         raise ValueError(f"n_rotors: must be >= 1, got {n}")
-    return _compile(n, reaction, rotor_drag, str(cache_dir().resolve()))
+    extra: tuple[str, ...] = ()
+    if controller is not None:
+        key = law_key(controller)
+        if key not in builtin_keys(n):
+            from trirotor.model.newton_euler import symbolic_model
+            from trirotor.simulation.fast.lowering import trace_law  # refuse before generating
+
+            trace_law(controller, symbolic_model(n, reaction, rotor_drag), "check_")
+            _EXTRA_LAWS.setdefault(key, controller)
+            extra = (key,)
+    return _compile(n, reaction, rotor_drag, str(cache_dir().resolve()), extra)

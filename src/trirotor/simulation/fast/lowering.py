@@ -1,174 +1,201 @@
-"""lower(controller): the project's controller objects as a kernel kind and a parameter vector.
+"""lower(controller): a controller's law traced into sympy, generated as a kernel, and its numbers.
 
-Supported: ``None`` (zero torque), :class:`~trirotor.control.OutputZeroing` of a
-:class:`~trirotor.control.PositionOutput` (paper Sec. 4.1, relative degree (3, 3, 3)),
-:class:`~trirotor.control.relaxed_hover.RelaxedHover` and
-:class:`~trirotor.control.relaxed_hover.StabilizedOutputZeroing`, with the references SetPoint,
-Spiral, Circle and Switched (step or minimum jerk) of those. Anything else raises a ValueError
-naming the type.
+One generic route for every law (:mod:`trirotor.control.base`): the controller's array leaves are
+replaced by symbols (:func:`~trirotor.model.algebra.symbolic_twin`), its ``law`` is called with
+the sympy namespace and :class:`SymbolicSignals` (the reference's jet as symbols filled at run
+time by the generated reference kernels, and the decoupling terms of an output derived
+symbolically from the generated Newton-Euler model), and the resulting program becomes the
+kernel ``law_k(t, x, cp, p, jet, M, w, y)``. The run-time vector cp is the encoded reference,
+then every leaf of the controller in pytree order, then the kernel parameters of the law's
+model, so every number of the law reaches the kernel by construction.
+
+A kernel module holds the built-in laws (relaxed hover, output zeroing of the position,
+stabilized output zeroing); a controller of another structure (for example output zeroing of
+a :class:`~trirotor.control.outputs.SymbolicOutput`) gets a module of its own, generated once.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
+import equinox as eqx
+import jax
 import numpy as np
+import sympy as sp
 
-from trirotor.control.output_zeroing import OutputZeroing, PositionOutput
+from trirotor.control.base import Controller, Feedback, Law
+from trirotor.control.output_zeroing import OutputZeroing
+from trirotor.control.outputs import PositionOutput
+from trirotor.control.references import Reference, SetPoint
 from trirotor.control.relaxed_hover import RelaxedHover, StabilizedOutputZeroing
-from trirotor.model.dynamics import QuaternionModel
-from trirotor.simulation.fast.controllers import (
-    NONE,
-    OUTPUT_ZEROING,
-    RELAXED_HOVER,
-    STABILIZED_OUTPUT_ZEROING,
-    parameter_layout,
-)
-from trirotor.simulation.fast.kernels import CompiledModel, compile_model
-from trirotor.simulation.fast.references import REFERENCE_SIZE, encode_reference
+from trirotor.model.airframe import preset
+from trirotor.model.algebra import leaf_values, sym, symbol_array, symbolic_twin
+from trirotor.model.dynamics import QuaternionModel, RotorcraftModel
+from trirotor.model.newton_euler import Program, SymbolicModel, output_terms
+from trirotor.simulation.fast.references import JET_ORDER, REFERENCE_SIZE, encode_reference
 
-__all__ = ["LoweredController", "lower"]
+__all__ = ["JET", "LawSpec", "LoweredLaw", "T", "builtin_laws", "law_key", "lower_law", "trace_law"]
 
-_NAMES = {
-    NONE: "none",
-    OUTPUT_ZEROING: "output_zeroing",
-    RELAXED_HOVER: "relaxed_hover",
-    STABILIZED_OUTPUT_ZEROING: "stabilized_output_zeroing",
-}
+T = sp.Symbol("t", real=True)
+JET = symbol_array("rho", (JET_ORDER + 1, 3))
+"""The reference's r(t) and its first three derivatives, rows, as the laws' kernels read them."""
+
+
+def _kept(node: Any) -> bool:
+    """Leaves that are not numbers of the law: references (encoded apart), models (their
+    kernel parameters follow) and plain functions."""
+    if isinstance(node, (Reference, RotorcraftModel)):
+        return True
+    return callable(node) and not isinstance(node, eqx.Module)
+
+
+def law_key(controller: Controller) -> str:
+    """The structure of a law: its pytree definition (static fields included) and leaf shapes.
+    Two controllers with the same key share one generated kernel."""
+    leaves, treedef = jax.tree.flatten(controller, is_leaf=_kept)
+    shapes = [None if _kept(leaf) else np.shape(leaf) for leaf in leaves]
+    return f"{type(controller).__name__}:{treedef}:{shapes}"
+
+
+class SymbolicSignals:
+    """The signals of a law being traced (see :class:`~trirotor.control.base.Signals`)."""
+
+    def __init__(self, model: SymbolicModel, prefix: str):
+        self.model = model
+        self.jet = JET
+        self.assignments: list[tuple[sp.Symbol, sp.Expr]] = []
+        self.models: list[Any] = []
+        self._prefix = prefix
+
+    def reference(self, order: int) -> list[np.ndarray]:
+        return [self.jet[k] for k in range(order + 1)]
+
+    def decoupling(self, output: Any, model: Any, degrees: tuple[int, ...]) -> tuple:
+        self.models.append(model)
+        x = np.array(self.model.state, dtype=object)
+        h = np.asarray(output.h(sym, T, x, self.jet[0]), dtype=object).ravel()
+        rates = {self.jet[k, i]: self.jet[k + 1, i] for k in range(JET_ORDER) for i in range(3)}
+        prefix = f"{self._prefix}d{len(self.models)}_"
+        program = output_terms(self.model, list(h), degrees, T, rates, prefix)
+        seen = {s for s, _ in self.assignments}
+        self.assignments += [(s, e) for s, e in program.assignments if s not in seen]
+        r, p, n = sum(degrees), len(degrees), self.model.n_rotors
+        out = np.array(program.outputs, dtype=object)
+        return out[:r], out[r + p :].reshape(p, n), out[r : r + p]
 
 
 @dataclass(frozen=True)
-class LoweredController:
-    """A controller as the kernels take it.
+class LawSpec:
+    """A traced law: its program (outputs M row major if decoupled, then w, then y) and layout.
 
     Attributes:
-        kind: the kernel's law (``trirotor.simulation.fast.controllers`` codes).
-        params: cp, float64 (layout: :func:`trirotor.simulation.fast.controllers.parameter_layout`).
-        n_inputs: the torques it returns, or None (zero torque fits any plant).
-        model: (n_rotors, reaction, rotor_drag) of the model inside the law (output zeroing),
-            whose generated alpha/beta it needs; None if it has none.
-        has_reference: whether the run records a reference r(t) and the output xi - r.
+        key: :func:`law_key` of the law.
+        program: the law as a sympy program in t, the state, cp, p and the reference jet.
+        leaves: symbols of the controller's leaves (cp[REFERENCE_SIZE:][:len(leaves)]).
+        decoupled: whether u = M^-1 w (else u = w).
+        watches: whether the alpha_singular event watches rcond(M).
+        n_outputs: entries of y.
+        has_model: whether cp ends with the kernel parameters of the law's model.
     """
 
-    kind: int
-    params: np.ndarray
-    n_inputs: int | None
-    model: tuple[int, str, str] | None
-    has_reference: bool
-
-    @property
-    def name(self) -> str:
-        return _NAMES[self.kind]
-
-    @property
-    def alpha_event(self) -> bool:
-        """Whether the alpha_singular event also watches rcond(alpha) (output zeroing only)."""
-        return self.kind == OUTPUT_ZEROING
-
-    def kernels(self, n_rotors: int | None = None) -> CompiledModel:
-        """The kernel module the law runs in (its own model's, else ``n_rotors`` rotors)."""
-        if self.model is not None:
-            return compile_model(self.model[0], self.model[1], self.model[2])
-        n = self.n_inputs if n_rotors is None else n_rotors
-        if n is None:
-            raise ValueError("n_rotors: zero torque needs the rotor count of the plant")
-        return compile_model(n)
-
-    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
-        """u(t, x) by the kernel (for checks; simulations call it inside the integrator)."""
-        x = np.asarray(x, dtype=np.float64)
-        n = x.shape[0] - 13
-        module = self.kernels(n).module
-        u = np.empty(n)
-        module.control(self.kind, float(t), x, self.params, u, module.workspace(n))
-        return u
+    key: str
+    name: str
+    program: Program
+    leaves: tuple[sp.Symbol, ...]
+    decoupled: bool
+    watches: bool
+    n_outputs: int
+    has_model: bool
 
 
-def _quaternion_model(model: Any, where: str) -> QuaternionModel:
-    if not isinstance(model, QuaternionModel):
+def trace_law(controller: Controller, model: SymbolicModel, prefix: str) -> LawSpec:
+    """Trace ``controller``'s law into a :class:`LawSpec` (see module doc)."""
+    if isinstance(controller, Feedback) or not isinstance(controller, Controller):
         raise ValueError(
-            f"{where}: the numba backend needs a QuaternionModel inside the law, got "
-            f"{type(model).__name__}"
+            f"controller: {type(controller).__name__} has no law the numba backend can trace; "
+            "write it as a trirotor.control.Controller (a law(xp, t, x, signals) method)"
         )
-    return model
-
-
-def _output_zeroing_params(oz: OutputZeroing, where: str) -> tuple[QuaternionModel, np.ndarray]:
-    if not isinstance(oz.output, PositionOutput):
+    twin = symbolic_twin(controller, "c", _kept)
+    signals = SymbolicSignals(model, prefix)
+    x = np.array(model.state, dtype=object)
+    law: Law = twin.tree.law(sym, T, x, signals)
+    n = model.n_rotors
+    w = list(np.asarray(law.w, dtype=object).ravel())
+    if len(w) != n:
+        raise ValueError(f"controller: its law gives {len(w)} torques, the plant has {n} rotors")
+    M = [] if law.M is None else list(np.asarray(law.M, dtype=object).ravel())
+    if law.M is not None and (len(M) != n * n or n != 3):
         raise ValueError(
-            f"{where}: OutputZeroing of a {type(oz.output).__name__} is not supported by the "
-            "numba backend; supported: PositionOutput"
+            f"controller: the numba backend solves 3 x 3 decoupling matrices, got "
+            f"{np.shape(law.M)} for {n} rotors"
         )
-    model = _quaternion_model(oz.model, where)
-    if tuple(oz.degrees) != (3, 3, 3) or model.n_inputs != 3:
-        raise ValueError(
-            f"{where}: the numba backend's output zeroing needs relative degree (3, 3, 3) and 3 "
-            f"rotors, got degrees {tuple(oz.degrees)} and {model.n_inputs} rotors"
-        )
-    kernels = compile_model(model.n_inputs, model.reaction, model.rotor_drag)
-    return model, kernels.parameters(model.airframe)
-
-
-def lower(controller: Any) -> LoweredController:
-    """The kernel kind and parameter vector of ``controller`` (None = zero torque).
-
-    Raises:
-        ValueError: for a controller type, output or reference the kernels do not implement.
-    """
-    if controller is None:
-        return LoweredController(NONE, np.zeros(REFERENCE_SIZE), None, None, False)
-    if isinstance(controller, OutputZeroing):
-        model, pc = _output_zeroing_params(controller, "controller")
-        K = np.asarray(controller.K, dtype=np.float64)
-        if K.shape != (3, 9):
-            raise ValueError(f"controller.K: expected shape (3, 9), got {K.shape}")
-        cp = np.concatenate([encode_reference(controller.output.reference), K.ravel(), pc])
-        key = (3, model.reaction, model.rotor_drag)
-        return _checked(LoweredController(OUTPUT_ZEROING, cp, 3, key, True), 3, len(pc))
-    if isinstance(controller, RelaxedHover):
-        K = np.asarray(controller.K, dtype=np.float64)
-        n = K.shape[0]
-        if K.shape != (n, 11 + n):
-            raise ValueError(f"controller.K: expected shape ({n}, {11 + n}), got {K.shape}")
-        cp = np.concatenate(
-            [
-                encode_reference(controller.reference),
-                K.ravel(),
-                np.asarray(controller.r_star, dtype=np.float64),
-                np.asarray(controller.u_star, dtype=np.float64),
-                [float(controller.max_error)],
-            ]
-        )
-        return _checked(LoweredController(RELAXED_HOVER, cp, n, None, True), n, 0)
-    if isinstance(controller, StabilizedOutputZeroing):
-        model, pc = _output_zeroing_params(controller.inner, "controller.inner")
-        K = np.asarray(controller.K, dtype=np.float64)
-        if K.shape != (3, 14):
-            raise ValueError(f"controller.K: expected shape (3, 14), got {K.shape}")
-        cp = np.concatenate(
-            [
-                encode_reference(controller.reference),
-                K.ravel(),
-                np.asarray(controller.r_star, dtype=np.float64),
-                [float(controller.max_error)],
-                pc,
-            ]
-        )
-        key = (3, model.reaction, model.rotor_drag)
-        lowered = LoweredController(STABILIZED_OUTPUT_ZEROING, cp, 3, key, True)
-        return _checked(lowered, 3, len(pc))
-    raise ValueError(
-        f"controller: {type(controller).__name__} is not supported by the numba backend; "
-        "supported: None, OutputZeroing (PositionOutput), RelaxedHover, StabilizedOutputZeroing"
+    if len(signals.models) > 1:
+        raise ValueError("controller: the numba backend takes one model inside a law")
+    y = list(np.asarray(law.y, dtype=object).ravel())
+    if len(y) > 3:
+        raise ValueError(f"controller: the numba backend records up to 3 outputs, got {len(y)}")
+    outputs = tuple(sp.sympify(e) for e in M + w + y)
+    return LawSpec(
+        key=law_key(controller),
+        name=type(controller).__name__,
+        program=Program(tuple(signals.assignments), outputs),
+        leaves=twin.symbols,
+        decoupled=law.M is not None,
+        watches=bool(controller.watches_decoupling),
+        n_outputs=len(y),
+        has_model=bool(signals.models),
     )
 
 
-def _checked(lowered: LoweredController, n: int, n_params: int) -> LoweredController:
-    size = parameter_layout(lowered.kind, n, n_params)[7]
-    if lowered.params.shape != (size,):
-        raise ValueError(f"controller: {lowered.params.shape[0]} parameters, expected {size}")
-    expected = lowered.kernels().n_parameters if n_params else 0
-    if n_params != expected:
-        raise ValueError(f"controller: model parameters {n_params}, expected {expected}")
-    return lowered
+def builtin_laws(n_rotors: int) -> tuple[Controller, ...]:
+    """Controllers of the built-in structures for ``n_rotors`` rotors (numbers are zeros)."""
+    n, nr = n_rotors, 11 + n_rotors
+    zero = SetPoint(np.zeros(3))
+    laws: list[Controller] = [
+        RelaxedHover(
+            reference=zero,
+            K=np.zeros((n, nr)),
+            r_star=np.zeros(nr),
+            u_star=np.zeros(n),
+            max_error=np.zeros(()),
+        )
+    ]
+    if n == 3:
+        model = QuaternionModel(preset("paper"))  # its structure only: a model leaf
+        inner = OutputZeroing(
+            model=model, output=PositionOutput(zero), K=np.zeros((3, 9)), degrees=(3, 3, 3)
+        )
+        laws.append(inner)
+        laws.append(
+            StabilizedOutputZeroing(
+                inner=inner, K=np.zeros((3, nr)), r_star=np.zeros(nr), max_error=np.zeros(())
+            )
+        )
+    return tuple(laws)
+
+
+@functools.cache
+def builtin_keys(n_rotors: int) -> tuple[str, ...]:
+    return tuple(law_key(c) for c in builtin_laws(n_rotors))
+
+
+@dataclass(frozen=True)
+class LoweredLaw:
+    """A controller's run-time numbers: cp = [reference, leaves, model kernel parameters]."""
+
+    params: np.ndarray
+    model: RotorcraftModel | None
+
+
+def lower_law(controller: Controller) -> LoweredLaw:
+    """cp of ``controller`` except the model's kernel parameters, and the law's model."""
+    reference = controller.reference
+    head = np.zeros(REFERENCE_SIZE) if reference is None else encode_reference(reference)
+    models = [
+        leaf for leaf in jax.tree.leaves(controller, is_leaf=_kept)
+        if isinstance(leaf, RotorcraftModel)
+    ]  # fmt: skip
+    model = models[0] if models else None
+    return LoweredLaw(np.concatenate([head, leaf_values(controller, _kept)]), model)

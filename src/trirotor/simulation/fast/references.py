@@ -1,141 +1,164 @@
-"""Position references r(t) and their derivatives r', r'', r''' as numba kernels.
+"""References r(t) in the kernels: their derivatives r', r'', r''' generated from their definitions.
 
-Output zeroing needs r up to the relative degree 3 of the position output (paper Eq. 35); the JAX
-references (:mod:`trirotor.control.references`) get them by autodiff, these kernels in closed
-form. A reference is encoded in a float64 vector of :data:`REFERENCE_SIZE` entries
-(:func:`encode_reference`): a base block ``[kind, c_x, c_y, c_z, a, b, c, d]`` for SetPoint,
-Circle and Spiral, and for Switched ``[kind, shaping, time, duration]`` followed by the base blocks
-of ``before`` and ``after``.
+Each reference class is defined once (:mod:`trirotor.control.references`, ``target(xp, t)``);
+here its definition is traced into sympy (:func:`~trirotor.model.algebra.symbolic_twin`), its
+time derivatives up to third order are taken by sympy, and numba code is generated for them.
+A reference is encoded in a float64 vector of :data:`REFERENCE_SIZE` entries
+(:func:`encode_reference`): a base block ``[kind, leaves...]`` (SetPoint, Circle, Spiral), or for
+Switched ``[kind, time, duration, 0]`` followed by the base blocks of ``before`` and ``after``.
+Switched is generated once per shaping from ``Switched.combine``, whose inputs (the two targets)
+carry their own derivatives, so any pair of base references switches without new code.
 """
 
 from __future__ import annotations
 
-import math
+import functools
 
 import numpy as np
-from numba import njit
+import sympy as sp
 
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
+from trirotor.model.algebra import leaf_values, sym, symbol_array, symbolic_twin
+from trirotor.model.newton_euler import Program
+from trirotor.simulation.fast.codegen import generate_kernel
 
-__all__ = ["REFERENCE_SIZE", "encode_reference", "reference_derivatives"]
+__all__ = ["JET_ORDER", "REFERENCE_SIZE", "encode_reference", "reference_source"]
 
-SETPOINT, CIRCLE, SPIRAL, SWITCHED = 0.0, 1.0, 2.0, 3.0
-STEP, MINIMUM_JERK = 0.0, 1.0
-_BASE = 8
-REFERENCE_SIZE = 4 + 2 * _BASE
+JET_ORDER = 3
+"""r and its first three derivatives: output zeroing of the position needs r''' (Eq. 35)."""
+BASES = (SetPoint, Circle, Spiral)
+SHAPINGS = ("step", "minimum_jerk")
+_BLOCK = 8
+_HEAD = 4
+REFERENCE_SIZE = _HEAD + 2 * _BLOCK
 """Length of an encoded reference."""
+_T = sp.Symbol("t", real=True)
 
 
-def _base_block(ref: Reference) -> list[float]:
-    if isinstance(ref, SetPoint):
-        return [SETPOINT, *map(float, ref.position), 0.0, 0.0, 0.0, 0.0]
-    if isinstance(ref, Circle):
-        return [CIRCLE, *map(float, ref.center), float(ref.radius), float(ref.frequency), 0, 0]
-    if isinstance(ref, Spiral):
-        return [
-            SPIRAL,
-            *map(float, ref.center),
-            float(ref.radius),
-            float(ref.frequency),
-            float(ref.rho),
-            float(ref.delta),
-        ]
+def _canonical(kind: type) -> Reference:
+    """An instance of a base kind, for its structure (its numbers are not used)."""
+    return kind(np.zeros(3))
+
+
+def _switched(shaping: str) -> Switched:
+    zero = SetPoint(np.zeros(3))
+    return Switched(zero, zero, 0.0, shaping=shaping)
+
+
+def _not_reference(node: object, root: object) -> bool:
+    return isinstance(node, Reference) and node is not root
+
+
+def _base_code(ref: Reference) -> float:
+    for code, kind in enumerate(BASES):
+        if type(ref) is kind:
+            return float(code)
     if isinstance(ref, Switched):
         raise ValueError("reference: a Switched reference inside a Switched one is not supported")
     raise ValueError(
-        f"reference: {type(ref).__name__} is not supported by the numba backend; "
-        "supported: SetPoint, Circle, Spiral, Switched (of those)"
+        f"reference: {type(ref).__name__} is not supported by the numba backend; supported: "
+        "SetPoint, Circle, Spiral, Switched (of those)"
     )
 
 
+def _base_block(ref: Reference) -> list[float]:
+    values = leaf_values(ref).tolist()
+    return [_base_code(ref), *values] + [0.0] * (_BLOCK - 1 - len(values))
+
+
 def encode_reference(ref: Reference) -> np.ndarray:
-    """The float64 encoding of ``ref`` read by :func:`reference_derivatives`."""
+    """The float64 encoding of ``ref`` read by the generated ``reference_derivatives``."""
     if isinstance(ref, Switched):
-        shaping = STEP if ref.shaping == "step" else MINIMUM_JERK
-        head = [SWITCHED, shaping, float(ref.time), float(ref.duration)]
+        own = leaf_values(ref, lambda n: _not_reference(n, ref)).tolist()
+        head = [float(len(BASES) + SHAPINGS.index(ref.shaping)), *own, 0.0]
         out = head + _base_block(ref.before) + _base_block(ref.after)
     else:
-        out = _base_block(ref) + [0.0] * (REFERENCE_SIZE - _BASE)
+        out = _base_block(ref) + [0.0] * (REFERENCE_SIZE - _BLOCK)
     return np.asarray(out, dtype=np.float64)
 
 
-@njit(cache=False, error_model="numpy", _nrt=False, inline="always")
-def _leibniz(out: np.ndarray, row: int, i: int, sign: float, a: tuple, c: tuple) -> None:
-    """out[row + n, i] += sign (a c)^(n), n = 0..3, from the derivatives of a and c."""
-    a0, a1, a2, a3 = a
-    c0, c1, c2, c3 = c
-    out[row, i] += sign * (a0 * c0)
-    out[row + 1, i] += sign * (a1 * c0 + a0 * c1)
-    out[row + 2, i] += sign * (a2 * c0 + 2.0 * a1 * c1 + a0 * c2)
-    out[row + 3, i] += sign * (a3 * c0 + 3.0 * a2 * c1 + 3.0 * a1 * c2 + a0 * c3)
+def _total_derivative(expr: sp.Expr, rates: dict[sp.Symbol, sp.Expr]) -> sp.Expr:
+    """d/dt of ``expr`` when each symbol s of ``rates`` changes at ``rates[s]`` (t at 1)."""
+    out = sp.diff(expr, _T)
+    for s, rate in rates.items():
+        out += sp.diff(expr, s) * rate
+    return out
 
 
-@njit(cache=False, error_model="numpy", _nrt=False)
-def _base(t: float, rp: np.ndarray, o: int, out: np.ndarray, row: int) -> None:
-    """r and its first three derivatives for the base block at rp[o:], into out[row:row + 4]."""
-    kind = rp[o]
-    for k in range(4):
-        for i in range(3):
-            out[row + k, i] = rp[o + 1 + i] if k == 0 else 0.0
-    if kind == SETPOINT:
-        return
-    radius, f = rp[o + 4], rp[o + 5]
-    W = 2.0 * math.pi * f  # r = c + A(t) [cos(W t), -sin(W t), 0]   (Eq. 44, Sec. 4.3)
-    w = W * t
-    C, S = math.cos(w), math.sin(w)
-    cos_d = (C, -W * S, -W * W * C, W * W * W * S)
-    sin_d = (S, W * C, -W * W * S, -W * W * W * C)
-    if kind == CIRCLE:
-        a = (radius, 0.0, 0.0, 0.0)
-    else:  # Spiral, Eq. 45: A(t) = -k (2/pi) atan(rho (t - delta)) + k, k = r_o / 2
-        rho, delta = rp[o + 6], rp[o + 7]
-        k = radius / 2.0
-        q = rho * (t - delta)
-        D = 1.0 + q * q
-        g = k * (2.0 / math.pi)
-        a = (
-            -g * math.atan(q) + k,
-            -g * rho / D,
-            g * 2.0 * rho * rho * q / (D * D),
-            g * 2.0 * rho * rho * rho * (1.0 - 3.0 * q * q) / (D * D * D),
+def _jet(expressions: list[sp.Expr], rates: dict[sp.Symbol, sp.Expr]) -> list[sp.Expr]:
+    """The derivatives 0..JET_ORDER of each expression, row by row (r, r', r'', r''')."""
+    rows = [list(expressions)]
+    for _ in range(JET_ORDER):
+        rows.append([_total_derivative(e, rates) for e in rows[-1]])
+    return [e for row in rows for e in row]
+
+
+def _outputs() -> list[tuple[str, list[str]]]:
+    return [("out", [f"{k}, {i}" for k in range(JET_ORDER + 1) for i in range(3)])]
+
+
+@functools.cache
+def reference_source() -> str:
+    """Source of the generated jets and of ``reference_derivatives(t, rp, out)``."""
+    parts = []
+    for code, kind in enumerate(BASES):
+        twin = symbolic_twin(_canonical(kind), "r")
+        target = list(np.asarray(twin.tree.target(sym, _T), dtype=object))
+        parts.append(
+            generate_kernel(
+                f"_jet_{code}",
+                [("t", _T), ("b", [sp.Symbol("unused_kind"), *twin.symbols])],
+                Program((), tuple(_jet(target, {}))),
+                _outputs(),
+                f"{kind.__name__}: r(t) and its first three derivatives into out[0:4].",
+            ).source
         )
-    _leibniz(out, row, 0, 1.0, a, cos_d)
-    _leibniz(out, row, 1, -1.0, a, sin_d)
+    jets = symbol_array("j", (2, JET_ORDER + 1, 3))  # the before and after targets' jets
+    rates = {jets[s, k, i]: jets[s, k + 1, i] for s in range(2) for k in range(3) for i in range(3)}
+    for j, shaping in enumerate(SHAPINGS):
+        ref = _switched(shaping)
+        twin = symbolic_twin(ref, "s", lambda n, ref=ref: _not_reference(n, ref))
+        combined = twin.tree.combine(sym, _T, jets[0, 0], jets[1, 0])
+        parts.append(
+            generate_kernel(
+                f"_switch_{j}",
+                [("t", _T), ("h", [sp.Symbol("unused_kind"), *twin.symbols]),
+                 ("jb", jets[0]), ("ja", jets[1])],
+                Program((), tuple(_jet(list(combined), rates))),
+                _outputs(),
+                f"Switched ({shaping}): out[0:4] from the jets of before and after.",
+            ).source
+        )  # fmt: skip
+    parts.append(_dispatcher())
+    return "\n\n".join(parts)
 
 
-@njit(cache=False, error_model="numpy", _nrt=False)
-def reference_derivatives(t: float, rp: np.ndarray, out: np.ndarray) -> None:
+def _dispatcher() -> str:
+    n = len(BASES)
+    base = "\n".join(
+        f"    {'if' if c == 0 else 'elif'} kind == {float(c)!r}:\n        _jet_{c}(t, b, out)"
+        for c in range(n)
+    )
+    switch = "\n".join(
+        f"    {'if' if j == 0 else 'elif'} kind == {float(n + j)!r}:\n"
+        f"        _switch_{j}(t, rp[0:{_HEAD}], out[4:8], out[8:12], out[0:4])"
+        for j in range(len(SHAPINGS))
+    )
+    return f'''@njit(cache=True, error_model="numpy", _nrt=False)
+def _base(t, b, out):
+    """The base reference of block b: r and its derivatives into out[0:4]."""
+    kind = b[0]
+{base}
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def reference_derivatives(t, rp, out):
     """r(t) and its first three derivatives into out[0:4] (out has 12 rows; 4-11 are scratch)."""
-    # One call site, offsets not literal: numba compiles _base once, not per constant.
-    time, duration = rp[2], rp[3]
-    if rp[0] != SWITCHED:
-        first, blocks, row = 0, 1, 0
-    elif rp[1] == STEP:  # jnp.where(t < time, before, after): derivatives of the branch taken
-        first, blocks, row = (4 if t < time else 4 + _BASE), 1, 0
-    else:  # minimum jerk: before into rows 4-7, after into rows 8-11, then blended
-        first, blocks, row = 4, 2, 4
-    for j in range(blocks):
-        _base(t, rp, first + _BASE * j, out, row + 4 * j)
-    if blocks == 1:
+    kind = rp[0]
+    if kind < {float(n)!r}:
+        _base(t, rp[0:{_BLOCK}], out[0:4])
         return
-    # s(u) = 10 u^3 - 15 u^4 + 6 u^5, u = clip((t - time) / duration, 0, 1); at the ends of the
-    # clip its derivative is 1/2 of the slope, as in JAX's convention for ties of max/min.
-    raw = (t - time) / duration
-    u = min(max(raw, 0.0), 1.0)
-    if 0.0 < raw < 1.0:
-        du = 1.0 / duration
-    elif raw == 0.0 or raw == 1.0:
-        du = 0.5 / duration
-    else:
-        du = 0.0
-    s0 = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-    s1 = (30.0 * u * u - 60.0 * u * u * u + 30.0 * u * u * u * u) * du
-    s2 = (60.0 * u - 180.0 * u * u + 120.0 * u * u * u) * du * du
-    s3 = (60.0 - 360.0 * u + 360.0 * u * u) * du * du * du
-    for i in range(3):  # r = (1 - s) before + s after, by Leibniz' rule
-        b0, b1, b2, b3 = out[4, i], out[5, i], out[6, i], out[7, i]
-        d0, d1, d2, d3 = out[8, i] - b0, out[9, i] - b1, out[10, i] - b2, out[11, i] - b3
-        out[0, i] = (1.0 - s0) * b0 + s0 * out[8, i]
-        out[1, i] = b1 + s0 * d1 + s1 * d0
-        out[2, i] = b2 + s0 * d2 + 2.0 * s1 * d1 + s2 * d0
-        out[3, i] = b3 + s0 * d3 + 3.0 * s1 * d2 + 3.0 * s2 * d1 + s3 * d0
+    _base(t, rp[{_HEAD}:{_HEAD + _BLOCK}], out[4:8])
+    _base(t, rp[{_HEAD + _BLOCK}:{_HEAD + 2 * _BLOCK}], out[8:12])
+{switch}
+'''

@@ -15,8 +15,7 @@ from typing import Any
 import numpy as np
 
 from trirotor.model.dynamics import QuaternionModel
-from trirotor.simulation.fast.kernels import CompiledModel, compile_model
-from trirotor.simulation.fast.lowering import LoweredController, lower
+from trirotor.simulation.fast.kernels import CompiledModel, LoweredController, compile_model
 from trirotor.simulation.fast.tableaus import METHODS
 from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
@@ -78,6 +77,7 @@ def run_batch(
         "t": np.empty((N, slots)),
         "x": np.empty((N, slots, m)),
         "u": np.zeros((N, slots, n)),
+        "y": np.zeros((N, slots, 3)),
         "r": np.zeros((N, slots, 3)),
         "status": np.zeros(N, dtype=np.int64),
         "count": np.zeros(N, dtype=np.int64),
@@ -102,26 +102,15 @@ def run_batch(
     if N == 1:  # no thread pool: the serial kernel alone (compiled without parfors)
         out["status"][0], out["count"][0] = kernels.module.simulate_one(
             x0s[0], ps[0], kind, cps[0], *method_args, limits[0],
-            out["t"][0], out["x"][0], out["u"][0], out["r"][0], out["stats"][0],
+            out["t"][0], out["x"][0], out["u"][0], out["y"][0], out["r"][0], out["stats"][0],
         )  # fmt: skip
     else:
         kernels.module.simulate_batch(
             x0s, ps, kind, cps, *method_args, limits,
-            out["t"], out["x"], out["u"], out["r"], out["status"], out["count"], out["stats"],
+            out["t"], out["x"], out["u"], out["y"], out["r"], out["status"], out["count"],
+            out["stats"],
         )  # fmt: skip
     return out
-
-
-def _check(plant: QuaternionModel, lowered: LoweredController) -> None:
-    n = plant.n_inputs
-    if lowered.n_inputs is not None and lowered.n_inputs != n:
-        raise ValueError(f"controller: gives {lowered.n_inputs} torques, the plant has {n} rotors")
-    key = (n, plant.reaction, plant.rotor_drag)
-    if lowered.model is not None and tuple(lowered.model) != key:
-        raise ValueError(
-            f"controller: its model (rotors, reaction, rotor_drag) = {lowered.model} differs "
-            f"from the plant's {key}; the numba backend runs both in one kernel module"
-        )
 
 
 def simulate_numba(
@@ -143,7 +132,7 @@ def simulate_numba(
     from trirotor.simulation.diffrax_backend import _message  # the reference simulator's wording
 
     plant = plants[0]
-    kernels = compile_model(plant)
+    kernels = compile_model(plant, controller=controllers[0])
     key = (plant.n_inputs, plant.reaction, plant.rotor_drag)
     if any((p.n_inputs, p.reaction, p.rotor_drag) != key for p in plants):
         raise ValueError("models: every run must have the same rotor count and conventions")
@@ -151,13 +140,12 @@ def simulate_numba(
     lowered = []
     for c in controllers:
         if id(c) not in cache:
-            cache[id(c)] = lower(c)
-            _check(plant, cache[id(c)])
+            cache[id(c)] = kernels.lower(c)
         lowered.append(cache[id(c)])
     if any(
         lc.kind != lowered[0].kind or lc.params.shape != lowered[0].params.shape for lc in lowered
     ):
-        raise ValueError("controllers: every run must have the same controller kind")
+        raise ValueError("controllers: every run must have the same controller structure")
     vectors: dict[int, np.ndarray] = {}
     for p in plants:
         if id(p) not in vectors:
@@ -178,11 +166,8 @@ def simulate_numba(
         t = out["t"][i, :count].copy()
         x = out["x"][i, :count].copy()
         u = out["u"][i, :count].copy()
-        if lowered[i].has_reference:
-            reference = out["r"][i, :count].copy()
-            output = x[:, 0:3] - reference
-        else:
-            reference = output = np.zeros((count, 0))
+        output = out["y"][i, :count, : lowered[i].n_outputs].copy()
+        reference = out["r"][i, :count].copy() if lowered[i].has_reference else np.zeros((count, 0))
         status = STATUSES[int(out["status"][i])]
         trajectories.append(
             Trajectory(
@@ -205,7 +190,7 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
     from trirotor.simulation.diffrax_backend import SimulationOptions
 
     kernels = compile_model(plant)
-    lowered = lower(None)
+    lowered = kernels.lower(None)
     n = plant.n_inputs
     x0 = np.zeros((1, 13 + n))
     x0[0, 6] = 1.0

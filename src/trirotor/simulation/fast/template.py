@@ -25,18 +25,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from trirotor.simulation.fast.controllers import (
-    NONE,
-    OUTPUT_ZEROING,
-    RELAXED_HOVER,
-    layout,
-    output_zeroing_v,
-    relaxed_hover_u,
-    stabilized_v,
-)
 from trirotor.simulation.fast.linalg import rcond3, solve3
-from trirotor.simulation.fast.references import REFERENCE_SIZE, reference_derivatives
 from trirotor.simulation.fast.tableaus import RK4, interpolate
+
+NONE = 0  # the law code of zero torque; laws 1, 2, ... are generated (LAW_NAMES)
+REFERENCE_SIZE = 20  # trirotor.simulation.fast.references.REFERENCE_SIZE (checked on generation)
 
 # Status codes of a run (the reference simulator's Trajectory.status).
 COMPLETED, ALPHA_SINGULAR, NON_FINITE, DIVERGENCE, MAX_STEPS = 0, 1, 2, 3, 4
@@ -49,67 +42,53 @@ FLOOR, CEILING, MAX_POSITION, MAX_BODY_RATE, ALPHA_RCOND = range(5)
 
 @njit(cache=True, error_model="numpy")
 def workspace(n_rotors: int) -> tuple:
-    """Scratch arrays of the control laws: (refd, alpha, acc, beta0, v, r, memo).
+    """Scratch arrays of the laws: (refd, M, w, y, memo).
 
-    memo remembers the last evaluation: memo[0] the time of the reference in refd (NaN: none),
-    memo[1] = 1 if acc, beta0 and alpha hold the position terms of the state memo[2:]. RK4
-    evaluates the reference twice per time (stages 2 and 3, and a step's last stage and the
-    next one's first) and the event check's position terms are the next first stage's.
+    refd rows 0-3 hold r(t) and its first three derivatives (rows 4-11 are scratch of the
+    reference kernels). memo remembers the last evaluation: memo[0] the time of the reference
+    in refd (NaN: none), memo[1] = 1 if M, w and y hold the law at time memo[2] and state
+    memo[3:]. RK4 evaluates the reference twice per time (stages 2 and 3, and a step's last
+    stage and the next one's first), and the event check's law is the next first stage's.
     """
-    memo = np.zeros(15 + n_rotors)
+    memo = np.zeros(16 + n_rotors)
     memo[0] = math.nan
-    return (
-        np.zeros((12, 3)),
-        np.zeros((3, n_rotors)),
-        np.zeros(3),
-        np.zeros(3),
-        np.zeros(3),
-        np.zeros(11 + n_rotors),
-        memo,
-    )
+    return (np.zeros((12, 3)), np.zeros((3, 3)), np.zeros(n_rotors), np.zeros(3), memo)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _terms(kind: int, x: np.ndarray, cp: np.ndarray, ws: tuple) -> None:
-    """acc, beta0, alpha of the position output at x (unless memo holds them for x)."""
-    alpha, acc, beta0, memo = ws[1], ws[2], ws[3], ws[6]
+def _evaluate(kind: int, t: float, x: np.ndarray, cp: np.ndarray, ws: tuple) -> None:
+    """M, w, y of the law ``kind`` at (t, x) (unless memo holds them)."""
+    refd, M, w, y, memo = ws
+    if t != memo[0]:  # also when memo[0] is NaN
+        reference_derivatives(t, cp[:REFERENCE_SIZE], refd)  # noqa: F821  (generated)
+        memo[0] = t
     m = x.shape[0]
-    same = memo[1] == 1.0
+    same = memo[1] == 1.0 and memo[2] == t
     for j in range(m):
-        same = same and memo[2 + j] == x[j]
+        same = same and memo[3 + j] == x[j]
     if same:
         return
-    n = m - 13
-    n_params = cp.shape[0] - layout(kind, n, 0)[7]
-    position_terms(x, cp[layout(kind, n, n_params)[6] :], acc, beta0, alpha)  # noqa: F821
-    for j in range(m):
-        memo[2 + j] = x[j]
+    law(kind, t, x, cp, refd, M, w, y)  # noqa: F821  (generated)
     memo[1] = 1.0
+    memo[2] = t
+    for j in range(m):
+        memo[3 + j] = x[j]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def control(kind: int, t: float, x: np.ndarray, cp: np.ndarray, u: np.ndarray, ws: tuple) -> None:
-    """u = the lowered controller ``kind`` with parameters cp at (t, x)."""
-    refd, alpha, acc, beta0, v, r, memo = ws
+    """u = the law ``kind`` with parameters cp at (t, x): M^-1 w, or w (paper Eq. 34)."""
     n = u.shape[0]
     if kind == NONE:
         for i in range(n):
             u[i] = 0.0
         return
-    if t != memo[0]:  # also when memo[0] is NaN
-        reference_derivatives(t, cp[:REFERENCE_SIZE], refd)
-        memo[0] = t
-    if kind == RELAXED_HOVER:
-        relaxed_hover_u(x, cp, refd, r, u)
-        return
-    _terms(kind, x, cp, ws)
-    if kind == OUTPUT_ZEROING:
-        output_zeroing_v(x, acc, cp, refd, v)
+    _evaluate(kind, t, x, cp, ws)
+    if LAW_DECOUPLED[kind]:  # noqa: F821  (generated)
+        solve3(ws[1], ws[2], u)
     else:
-        stabilized_v(x, cp, refd, r, v)
-    for i in range(3):  # alpha u = v - beta,  beta = beta_0 - r'''  (paper Eq. 34-35)
-        v[i] = v[i] - (beta0[i] - refd[3, i])
-    solve3(alpha, v, u)
+        for i in range(n):
+            u[i] = ws[2][i]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -148,13 +127,12 @@ def _rank_lost(alpha: np.ndarray, threshold: float) -> bool:
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def event(kind: int, x: np.ndarray, cp: np.ndarray, limits: np.ndarray, ws: tuple) -> int:
+def event(kind: int, t: float, x: np.ndarray, cp: np.ndarray, limits: np.ndarray, ws: tuple) -> int:
     """The event that stops the run at x, or COMPLETED if none (simulate.py's events).
 
     NaN fails every comparison, as in JAX; of several events the first in diffrax's order
     (alpha_singular, divergence, non_finite: its sorted dict keys) is reported.
     """
-    alpha = ws[1]
     m = x.shape[0]
     low = math.inf
     high = 0.0
@@ -166,9 +144,9 @@ def event(kind: int, x: np.ndarray, cp: np.ndarray, limits: np.ndarray, ws: tupl
         low = min(low, a)
         high = max(high, a)
     singular = (not nan_rotor) and low < limits[FLOOR]
-    if kind == OUTPUT_ZEROING and not singular:
-        _terms(kind, x, cp, ws)
-        singular = _rank_lost(alpha, limits[ALPHA_RCOND])
+    if LAW_WATCHES[kind] and not singular:  # noqa: F821  (generated)
+        _evaluate(kind, t, x, cp, ws)
+        singular = _rank_lost(ws[1], limits[ALPHA_RCOND])
     if singular:
         return ALPHA_SINGULAR
     position = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
@@ -295,7 +273,7 @@ def integrate(
             out_x[i, j] = math.inf
     stats[0] = stats[1] = stats[2] = 0
 
-    status = event(kind, y, cp, limits, ws)
+    status = event(kind, t0, y, cp, limits, ws)
     # The first step: the grid's, or for adaptive steps 0.01 s, as diffrax 0.7 takes it (its
     # initial-step rule returns 0.01 for the wrapped terms diffeqsolve passes it).
     tprev = t0
@@ -405,7 +383,7 @@ def integrate(
         else:
             tnext = next_t1
         if keep:
-            status = event(kind, y, cp, limits, ws)
+            status = event(kind, tprev, y, cp, limits, ws)
             if made_jump and fsal:  # past a jump the last stage is not the next first one
                 field(kind, tprev, y, p, cp, u, ws, f_first)
             made_jump = False
@@ -425,9 +403,11 @@ def finish(
     out_t: np.ndarray,
     out_x: np.ndarray,
     out_u: np.ndarray,
+    out_y: np.ndarray,
     out_r: np.ndarray,
 ) -> int:
-    """Keep the finite samples as the reference simulator does, then u and r(t) on them.
+    """Keep the finite samples as the reference simulator does, then u, the law's output y
+    and r(t) on them.
 
     The slots that are not finite take the last finite sample; the run is the first (number of
     finite slots) samples. Returns that number.
@@ -451,12 +431,13 @@ def finish(
             for j in range(m):
                 out_x[i, j] = out_x[last, j]
     ws = workspace(n)
-    refd = ws[0]
+    refd, y = ws[0], ws[3]
     for i in range(count):
         control(kind, out_t[i], out_x[i], cp, out_u[i], ws)  # refd = r(t), r', ... if kind > 0
         if kind != NONE:
             for j in range(3):
                 out_r[i, j] = refd[0, j]
+                out_y[i, j] = y[j]
     return count
 
 
@@ -479,6 +460,7 @@ def simulate_one(
     out_t: np.ndarray,
     out_x: np.ndarray,
     out_u: np.ndarray,
+    out_y: np.ndarray,
     out_r: np.ndarray,
     stats: np.ndarray,
 ) -> tuple:
@@ -486,7 +468,7 @@ def simulate_one(
     status = integrate(
         x0, p, kind, cp, ts, jumps, code, a, b, e, c, fsal, settings, limits, out_t, out_x, stats
     )
-    return status, finish(kind, cp, out_t, out_x, out_u, out_r)
+    return status, finish(kind, cp, out_t, out_x, out_u, out_y, out_r)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -508,6 +490,7 @@ def simulate_batch(
     out_t: np.ndarray,
     out_x: np.ndarray,
     out_u: np.ndarray,
+    out_y: np.ndarray,
     out_r: np.ndarray,
     status: np.ndarray,
     count: np.ndarray,
@@ -517,5 +500,5 @@ def simulate_batch(
     for i in prange(x0s.shape[0]):
         status[i], count[i] = simulate_one(
             x0s[i], ps[i], kind, cps[i], ts, jumps, code, a, b, e, c, fsal, settings, limits[i],
-            out_t[i], out_x[i], out_u[i], out_r[i], stats[i],
+            out_t[i], out_x[i], out_u[i], out_y[i], out_r[i], stats[i],
         )  # fmt: skip
