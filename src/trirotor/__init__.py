@@ -54,6 +54,7 @@ if TYPE_CHECKING:  # what the lazy names below resolve to, for type checkers and
         lqr,
         output_zeroing,
     )
+    from trirotor.control.outputs import SymbolicOutput, state_symbols
     from trirotor.control.relaxed_hover import (
         RelaxedHover,
         StabilizedOutputZeroing,
@@ -76,6 +77,8 @@ _LAZY: dict[str, tuple[str, str | None]] = {
     "zero_dynamics": ("trirotor.analysis.zero_dynamics", "zero_dynamics"),
     # controllers, their design functions and references
     "PositionOutput": ("trirotor.control", "PositionOutput"),
+    "SymbolicOutput": ("trirotor.control.outputs", "SymbolicOutput"),
+    "state_symbols": ("trirotor.control.outputs", "state_symbols"),
     "OutputZeroing": ("trirotor.control", "OutputZeroing"),
     "output_zeroing": ("trirotor.control", "output_zeroing"),
     "lqr": ("trirotor.control", "lqr"),
@@ -128,6 +131,7 @@ __all__ = [
     "Spiral",
     "StabilizedOutputZeroing",
     "Switched",
+    "SymbolicOutput",
     "Trajectory",
     "airframe_from_toml",
     "airframe_to_toml",
@@ -151,5 +155,6 @@ __all__ = [
     "simulate_ensemble",
     "stabilizability",
     "stabilized_output_zeroing",
+    "state_symbols",
     "zero_dynamics",
 ]

@@ -161,7 +161,11 @@ def test_flop_counts_and_parameter_layout():
 
     kernels = compile_model(3, "physical", "absolute")
     flops = kernels.flops
-    assert set(flops) == {"rhs", "position_terms"}
+    laws = {f"law_{k}" for k in range(1, len(kernels.module.LAW_NAMES))}
+    assert kernels.module.LAW_NAMES == (
+        "none", "RelaxedHover", "OutputZeroing", "StabilizedOutputZeroing"
+    )  # fmt: skip
+    assert set(flops) == {"rhs", "position_terms"} | laws
     assert all(isinstance(v, int) and v > 0 for v in flops.values())
     af = preset("paper")
     p = parameter_vector(af)

@@ -1,9 +1,10 @@
 """Outputs h(t, x) for output zeroing: the position error (paper Eq. 43-45) and any output given
 symbolically.
 
-An output is written once against an array namespace, ``h(xp, t, x, r)`` with r the position of
-its reference (None without one), so JAX runs it (and differentiates it by autodiff) and the fast
-path traces it (and differentiates it symbolically through the generated model).
+An output is written once against an array namespace, ``h(xp, t, x, r, R)`` with r the position
+of its reference (None without one) and R the rotation matrix of the attitude (Eq. 19), so JAX
+runs it (and differentiates it by autodiff) and the fast path traces it (and differentiates it
+symbolically through the generated model, where R changes at R [omega_r]x along the drift).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from jaxtyping import Array
 
 from trirotor.control.references import Reference
 from trirotor.model.algebra import is_symbolic
-from trirotor.model.rotation import euler_from_quaternion
+from trirotor.model.rotation import rotation_matrix_from_quaternion
 
 __all__ = ["PositionOutput", "StateSymbols", "SymbolicOutput", "state_symbols"]
 
@@ -30,7 +31,7 @@ class PositionOutput(eqx.Module):
 
     reference: Reference
 
-    def h(self, xp: Any, t: Any, x: Any, r: Any) -> Any:
+    def h(self, xp: Any, t: Any, x: Any, r: Any, R: Any = None) -> Any:
         return x[0:3] - r
 
     def __call__(self, t: Array, x: Array) -> Array:
@@ -39,15 +40,18 @@ class PositionOutput(eqx.Module):
 
 @dataclass(frozen=True)
 class StateSymbols:
-    """Sympy symbols of the quaternion state (paper Eq. 19-22) and of time, to write outputs.
+    """Sympy symbols of time, the quaternion state (paper Eq. 19-22) and the rotation matrix,
+    to write outputs with.
 
     ``xi`` position (m), ``v`` velocity (m/s), ``e`` quaternion (scalar first), ``omega`` body
-    rates (rad/s), ``Omega`` rotor speeds (rad/s); ``euler`` the ZYX angles (phi, theta, psi) of
-    e as expressions (Eq. 6).
+    rates (rad/s), ``Omega`` rotor speeds (rad/s), ``R`` the 3 x 3 rotation matrix of e (body to
+    inertial, Eq. 19) and ``euler`` the ZYX angles (phi, theta, psi) from R (Eq. 6). Attitude
+    outputs written through R cost the generated kernels no more than the position output.
     """
 
     t: sp.Symbol
     state: tuple[sp.Symbol, ...]
+    rotation: tuple[sp.Symbol, ...]
 
     @property
     def xi(self) -> tuple[sp.Symbol, ...]:
@@ -70,26 +74,35 @@ class StateSymbols:
         return self.state[13:]
 
     @property
-    def euler(self) -> tuple[sp.Expr, ...]:
-        from trirotor.model.algebra import sym
+    def R(self) -> sp.Matrix:
+        return sp.Matrix(3, 3, self.rotation)
 
-        return tuple(euler_from_quaternion(np.array(self.e, dtype=object), sym))
+    @property
+    def euler(self) -> tuple[sp.Expr, ...]:
+        """(phi, theta, psi) of R = Rz(psi) Ry(theta) Rx(phi), theta in [-pi/2, pi/2]."""
+        R = self.R
+        theta = sp.asin(sp.Min(sp.Max(-R[2, 0], -1), 1))
+        return sp.atan2(R[2, 1], R[2, 2]), theta, sp.atan2(R[1, 0], R[0, 0])
 
 
 def state_symbols(n_rotors: int) -> StateSymbols:
-    """The symbols t and x = [xi, xi_dot, e, omega_r, Omega] of a vehicle with n rotors."""
+    """The symbols t, x = [xi, xi_dot, e, omega_r, Omega] and R of a vehicle with n rotors."""
     names = ["x", "y", "z", "vx", "vy", "vz", "e0", "e1", "e2", "e3", "wx", "wy", "wz"]
     names += [f"Omega{i + 1}" for i in range(n_rotors)]
-    return StateSymbols(sp.Symbol("t", real=True), tuple(sp.Symbol(n, real=True) for n in names))
+    rotation = tuple(sp.Symbol(f"R{i}{j}", real=True) for i in range(3) for j in range(3))
+    return StateSymbols(
+        sp.Symbol("t", real=True), tuple(sp.Symbol(n, real=True) for n in names), rotation
+    )
 
 
 class SymbolicOutput(eqx.Module):
-    """An output given by sympy expressions in t and the state symbols of :func:`state_symbols`.
+    """An output given by sympy expressions in t, the state and R of :func:`state_symbols`.
 
     Example (altitude and two attitude angles; relative degree (3, 2, 2) from motor torque)::
 
         s = state_symbols(3)
-        h = SymbolicOutput([s.xi[2] - 1.0, s.euler[0], s.euler[1]], s)
+        phi, theta, _ = s.euler
+        h = SymbolicOutput([s.xi[2] - 1.0, phi, theta], s)
     """
 
     expressions: tuple[sp.Expr, ...] = eqx.field(static=True)
@@ -97,24 +110,24 @@ class SymbolicOutput(eqx.Module):
 
     def __init__(self, expressions: Sequence[Any], symbols: StateSymbols):
         exprs = tuple(sp.sympify(e) for e in expressions)
-        allowed = {symbols.t, *symbols.state}
+        allowed = {symbols.t, *symbols.state, *symbols.rotation}
         for i, e in enumerate(exprs):
             extra = e.free_symbols - allowed
             if extra:
                 raise ValueError(
-                    f"expressions[{i}]: unknown symbols {sorted(map(str, extra))}; use t and the "
-                    "state symbols of state_symbols(n_rotors)"
+                    f"expressions[{i}]: unknown symbols {sorted(map(str, extra))}; use t, the "
+                    "state symbols and R of state_symbols(n_rotors)"
                 )
         self.expressions, self.symbols = exprs, symbols
 
-    def _function(self):
-        return _lambdified(self.expressions, self.symbols)
-
-    def h(self, xp: Any, t: Any, x: Any, r: Any) -> Any:
+    def h(self, xp: Any, t: Any, x: Any, r: Any, R: Any = None) -> Any:
+        if R is None:
+            R = rotation_matrix_from_quaternion(x[6:10], xp)
         if is_symbolic(xp):
             values = dict(zip(self.symbols.state, list(x), strict=True)) | {self.symbols.t: t}
+            values |= dict(zip(self.symbols.rotation, np.ravel(R), strict=True))
             return np.array([e.xreplace(values) for e in self.expressions], dtype=object)
-        return self._function()(t, x)
+        return _lambdified(self.expressions, self.symbols)(t, x, R)
 
     def __call__(self, t: Array, x: Array) -> Array:
         return self.h(jnp, t, x, None)
@@ -126,10 +139,12 @@ _LAMBDIFIED: dict[tuple, Any] = {}
 def _lambdified(expressions: tuple[sp.Expr, ...], symbols: StateSymbols):
     key = (expressions, symbols)
     if key not in _LAMBDIFIED:
-        f = sp.lambdify((symbols.t, symbols.state), list(expressions), modules="jax", cse=True)
+        arguments = (symbols.t, symbols.state, symbols.rotation)
+        f = sp.lambdify(arguments, list(expressions), modules="jax", cse=True)
 
-        def h(t: Array, x: Array) -> Array:  # constants broadcast to t's dtype
-            return jnp.stack([jnp.asarray(v, dtype=float) + 0.0 * t for v in f(t, x)])
+        def h(t: Array, x: Array, R: Array) -> Array:  # constants broadcast to t's dtype
+            values = f(t, x, jnp.ravel(R))
+            return jnp.stack([jnp.asarray(v, dtype=float) + 0.0 * t for v in values])
 
         _LAMBDIFIED[key] = h
     return _LAMBDIFIED[key]

@@ -98,9 +98,14 @@ def quaternion_from_euler(eta: Float[Array, 3], xp: Any = jnp) -> Float[Array, 4
 
 
 def euler_from_quaternion(e: Float[Array, 4], xp: Any = jnp) -> Float[Array, 3]:
-    """ZYX Euler angles (phi, theta, psi) of e / |e|, theta in [-pi/2, pi/2]."""
-    w, x, y, z = e / xp.linalg.norm(e)
-    phi = xp.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = xp.arcsin(xp.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    psi = xp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    """ZYX Euler angles (phi, theta, psi) of e / |e|, theta in [-pi/2, pi/2].
+
+    Written in the homogeneous form (as :func:`rotation_matrix_from_quaternion`), exact for any
+    |e| > 0 without normalising: atan2 ignores the common factor |e|^2 of its arguments.
+    """
+    w, x, y, z = e
+    ww, xx, yy, zz = w * w, x * x, y * y, z * z
+    phi = xp.arctan2(2.0 * (w * x + y * z), ww - xx - yy + zz)
+    theta = xp.arcsin(xp.clip(2.0 * (w * y - z * x) / (ww + xx + yy + zz), -1.0, 1.0))
+    psi = xp.arctan2(2.0 * (w * z + x * y), ww + xx - yy - zz)
     return xp.array([phi, theta, psi])

@@ -27,7 +27,8 @@ DECORATOR = '@njit(cache=True, error_model="numpy", _nrt=False)'
 
 
 class _Printer(PythonCodePrinter):
-    """Floats as literals, small integer powers as products."""
+    """Floats as literals, small integer and half-integer powers as products (and a square
+    root), steps of clipped quantities."""
 
     def _print_Rational(self, expr: sp.Rational) -> str:
         return repr(float(expr))
@@ -37,6 +38,16 @@ class _Printer(PythonCodePrinter):
 
     def _print_Float(self, expr: sp.Float) -> str:
         return repr(float(expr))
+
+    def _print_Heaviside(self, expr: sp.Heaviside) -> str:
+        """H(x), with H(0) = 1/2 unless given: the derivative of a clip, as JAX takes it."""
+        x = self._print(expr.args[0])
+        h0 = self._print(expr.args[1] if len(expr.args) > 1 else sp.Rational(1, 2))
+        return f"(1.0 if {x} > 0.0 else ({h0} if {x} == 0.0 else 0.0))"
+
+    def _print_DiracDelta(self, expr: sp.DiracDelta) -> str:
+        """0: the derivative of a clip's slope vanishes off its ends, as under JAX autodiff."""
+        return "0.0"
 
     def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
         base, exp = expr.args
@@ -49,6 +60,10 @@ class _Printer(PythonCodePrinter):
             return f"math.sqrt({self._print(base)})"
         if exp == -sp.Rational(1, 2):
             return f"(1.0/math.sqrt({self._print(base)}))"
+        if exp.is_Rational and exp.q == 2 and abs(exp.p) <= 7:  # b^(k/2) = b^(k//2) sqrt(b)
+            root = f"math.sqrt({self._print(base)})"
+            factors = "*".join([b] * (abs(int(exp.p)) // 2) + [root])
+            return f"({factors})" if exp > 0 else f"(1.0/({factors}))"
         return f"math.pow({self._print(base)}, {self._print(sp.Float(exp))})"
 
 

@@ -379,11 +379,7 @@ def compile_model(
     extra: tuple[str, ...] = ()
     if controller is not None:
         key = law_key(controller)
-        if key not in builtin_keys(n):
-            from trirotor.model.newton_euler import symbolic_model
-            from trirotor.simulation.fast.lowering import trace_law  # refuse before generating
-
-            trace_law(controller, symbolic_model(n, reaction, rotor_drag), "check_")
+        if key not in builtin_keys(n):  # traced on generation, which refuses what it cannot
             _EXTRA_LAWS.setdefault(key, controller)
             extra = (key,)
     return _compile(n, reaction, rotor_drag, str(cache_dir().resolve()), extra)

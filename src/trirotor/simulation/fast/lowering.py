@@ -75,7 +75,8 @@ class SymbolicSignals:
     def decoupling(self, output: Any, model: Any, degrees: tuple[int, ...]) -> tuple:
         self.models.append(model)
         x = np.array(self.model.state, dtype=object)
-        h = np.asarray(output.h(sym, T, x, self.jet[0]), dtype=object).ravel()
+        R = np.array(self.model.rotation, dtype=object).reshape(3, 3)  # with R_dot = R [w]x
+        h = np.asarray(output.h(sym, T, x, self.jet[0], R), dtype=object).ravel()
         rates = {self.jet[k, i]: self.jet[k + 1, i] for k in range(JET_ORDER) for i in range(3)}
         prefix = f"{self._prefix}d{len(self.models)}_"
         program = output_terms(self.model, list(h), degrees, T, rates, prefix)
