@@ -42,7 +42,7 @@ class ConstantTorque(eqx.Module):
 
 @functools.cache
 def _hover(airframe: str):
-    return find_relative_equilibrium(preset(airframe))
+    return find_relative_equilibrium(QuaternionModel(preset(airframe)))
 
 
 def open_loop_case(

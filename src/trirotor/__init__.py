@@ -21,6 +21,7 @@ from trirotor.model.airframe import (  # noqa: E402
     resolve_airframe,
     save_airframe,
 )
+from trirotor.model.conventions import Conventions  # noqa: E402
 from trirotor.model.dynamics import (  # noqa: E402
     EulerModel,
     QuaternionModel,
@@ -32,6 +33,7 @@ __all__ = [
     "PRESETS",
     "Airframe",
     "AirframeError",
+    "Conventions",
     "EulerModel",
     "QuaternionModel",
     "Rotor",

@@ -145,7 +145,7 @@ def analyze(
     from trirotor.analysis.report import analyze as run_analysis
 
     af = _load(airframe)
-    report = run_analysis(af, reaction=reaction.value, rotor_drag=rotor_drag.value)
+    report = run_analysis(EulerModel(af, reaction=reaction.value, rotor_drag=rotor_drag.value))
     data = report.to_dict()
     if as_json:
         typer.echo(json.dumps(data, indent=2))

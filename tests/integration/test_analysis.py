@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from tests.conftest import integrate
 from trirotor import EulerModel, QuaternionModel, preset
-from trirotor.analysis import find_relative_equilibrium
+from trirotor.analysis import find_equilibrium, find_relative_equilibrium
 from trirotor.analysis.closed_forms import compare_with_paper, trirotor_closed_form
 from trirotor.analysis.controllability import (
     controllability,
@@ -32,15 +32,18 @@ from trirotor.analysis.zero_dynamics import (
 )
 from trirotor.cli import app
 from trirotor.control import lqr
+from trirotor.model.conventions import REACTIONS, ROTOR_DRAGS, Conventions
 from trirotor.model.rotation import rotation_matrix_from_quaternion
 
-CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
+CONVENTIONS = list(itertools.product(REACTIONS, ROTOR_DRAGS))
 
 
 @pytest.fixture(scope="module")
 def relative_equilibria():
     return {
-        (name, r, d): find_relative_equilibrium(preset(name), reaction=r, rotor_drag=d)
+        (name, r, d): find_relative_equilibrium(
+            QuaternionModel(preset(name), reaction=r, rotor_drag=d)
+        )
         for name in ("paper", "balanced")
         for r, d in CONVENTIONS
     }
@@ -87,11 +90,28 @@ def test_paper_comparison():
     assert trirotor_closed_form("physical", "relative").hover_condition is None
 
 
+def test_analyses_take_a_model_in_either_state_form(relative_equilibria):
+    af = preset("paper")
+    new = relative_equilibria[("paper", "paper", "relative")]
+    assert new.conventions == Conventions("paper", "relative")
+    euler = find_relative_equilibrium(EulerModel(af, reaction="paper", rotor_drag="relative"))
+    np.testing.assert_array_equal(euler.quaternion_state, new.quaternion_state)
+    # transitional old form, for trirotor.control until it passes its model
+    old = find_relative_equilibrium(af, reaction="paper", rotor_drag="relative")
+    np.testing.assert_array_equal(old.quaternion_state, new.quaternion_state)
+    with pytest.raises(TypeError, match="reaction, rotor_drag: pass a model"):
+        find_relative_equilibrium(EulerModel(af), reaction="paper")
+    with pytest.raises(TypeError, match="model: expected an EulerModel or QuaternionModel"):
+        find_equilibrium(af)
+    with pytest.raises(ValueError, match="eq: found in"):
+        yaw_free_linearization(EulerModel(af), new)
+
+
 def test_trirotor_theorem_1(relative_equilibria):
-    paper = stabilizability(preset("paper"))
+    paper = stabilizability(EulerModel(preset("paper")))
     assert not paper.equilibrium.exists and paper.verdict == "not LAS: no equilibrium exists"
     assert paper.equilibrium.residual > 0.1
-    balanced = stabilizability(preset("balanced"))
+    balanced = stabilizability(EulerModel(preset("balanced")))
     E = balanced.equilibrium_set
     assert balanced.equilibrium.exists
     assert (
@@ -105,7 +125,7 @@ def test_trirotor_theorem_1(relative_equilibria):
 @pytest.mark.parametrize("seed", range(4))
 def test_theorem_2_random_three_input_layouts(seed):
     af = random_equilibrium_airframe(seed)
-    verdict = stabilizability(af)
+    verdict = stabilizability(EulerModel(af))
     assert verdict.equilibrium.exists
     assert verdict.equilibrium_set.dimension >= 4
     assert {"x", "y", "z", "psi"} <= set(verdict.equilibrium_set.directions)
@@ -113,18 +133,18 @@ def test_theorem_2_random_three_input_layouts(seed):
 
 
 def test_quadrotor_condition_holds_and_lqr_stabilizes():
-    af = preset("quadrotor")
-    verdict = stabilizability(af)
+    model = EulerModel(preset("quadrotor"))
+    verdict = stabilizability(model)
     assert verdict.necessary_condition_holds and verdict.equilibrium_set.dimension == 4
-    lin = euler_linearization(af, verdict.equilibrium)
+    lin = euler_linearization(model, verdict.equilibrium)
     design = lqr(lin)
     assert design.stable and np.max(design.closed_loop_eigenvalues.real) < -0.1
 
 
 @pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
 def test_eq_30_yaw_free_rank_14(reaction, rotor_drag, relative_equilibria):
-    af = preset("paper")
-    lin = yaw_free_linearization(af, relative_equilibria[("paper", reaction, rotor_drag)])
+    model = EulerModel(preset("paper"), reaction=reaction, rotor_drag=rotor_drag)
+    lin = yaw_free_linearization(model, relative_equilibria[("paper", reaction, rotor_drag)])
     report = controllability(lin)
     assert report.n_states == 14
     assert report.kalman_rank == 14 and report.pbh_rank == 14 and report.controllable
@@ -157,7 +177,7 @@ def test_relative_degree_alpha_singular_set_and_zero_dynamics(relative_equilibri
         near = np.linalg.svd(np.asarray(alpha(x.at[12 + i].set(1.0))), compute_uv=False)
         far = np.linalg.svd(np.asarray(alpha(x.at[12 + i].set(2.0))), compute_uv=False)
         np.testing.assert_allclose(far[-1] / near[-1], 2.0, rtol=1e-3)  # linear in |Omega_i|
-    zd = zero_dynamics(af, eq)
+    zd = zero_dynamics(model, eq)
     assert zd.dimension == 6 and len(zd.eigenvalues) == 6
     assert zd.invariance_defect < 1e-10
     assert zd.eigenvalues[-1] == 0.0
@@ -192,8 +212,9 @@ def test_closed_loop_jacobian_equals_differences_of_the_output_zeroing_loop(rela
 def test_zero_dynamics_map_agrees_with_pointwise_analysis(relative_equilibria):
     af = preset("paper")
     d_r, j = float(af.body_drag[0, 0]), float(af.inertia[0, 0])
-    grid = zero_dynamics_map(af, ("d_r", np.array([d_r, 3 * d_r])), ("j", np.array([j, j / 4])))
-    pointwise = zero_dynamics(af, relative_equilibria[("paper", "physical", "absolute")])
+    model = EulerModel(af)
+    grid = zero_dynamics_map(model, ("d_r", np.array([d_r, 3 * d_r])), ("j", np.array([j, j / 4])))
+    pointwise = zero_dynamics(model, relative_equilibria[("paper", "physical", "absolute")])
     np.testing.assert_allclose(grid.max_real_part[0, 0], pointwise.max_real_part, rtol=1e-8)
     np.testing.assert_allclose(
         grid.yaw_rate[0, 0],

@@ -52,8 +52,9 @@ def test_output_zeroing_alone_is_unstable_on_the_default_preset():
     """The analysis reports unstable zero dynamics at the upright spinning hover; the simulation
     of output zeroing alone then ends in an alpha-singular event (see also test_simulation)."""
     af = preset("paper")
-    eq = find_relative_equilibrium(af)
-    zd = zero_dynamics(af, eq)
+    model = QuaternionModel(af)
+    eq = find_relative_equilibrium(model)
+    zd = zero_dynamics(model, eq)
     assert not zd.stable and zd.max_real_part > 1.0
     traj = load_scenario("h1-paper-airframe").run()
     assert traj.status == "alpha_singular" and "rotor" in traj.message

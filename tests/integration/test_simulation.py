@@ -24,15 +24,17 @@ UPRIGHT = np.array([np.pi / 4, -np.arctan(1 / np.sqrt(2)), 0.0])
 @pytest.fixture(scope="module")
 def stable():
     af = preset("stable")
-    eq = find_relative_equilibrium(af)
-    return af, QuaternionModel(af), np.asarray(eq.quaternion_state)
+    model = QuaternionModel(af)
+    eq = find_relative_equilibrium(model)
+    return af, model, np.asarray(eq.quaternion_state)
 
 
 @pytest.fixture(scope="module")
 def paper():
     af = preset("paper")
-    eq = find_relative_equilibrium(af)
-    return af, QuaternionModel(af), np.asarray(eq.quaternion_state)
+    model = QuaternionModel(af)
+    eq = find_relative_equilibrium(model)
+    return af, model, np.asarray(eq.quaternion_state)
 
 
 @pytest.mark.parametrize("kind", ["setpoint", "spiral"])
@@ -225,7 +227,7 @@ def test_parameter_ensemble_equals_single_runs(stable):
     for d_r in (1.2e-2, 1.5e-2, 2.0e-2):
         variant = eqx.tree_at(lambda a: a.body_drag, af, d_r * jnp.eye(3))
         model = QuaternionModel(variant)
-        x0 = np.asarray(find_relative_equilibrium(variant).quaternion_state).copy()
+        x0 = np.asarray(find_relative_equilibrium(model).quaternion_state).copy()
         x0[0] = 0.3
         models.append(model)
         controllers.append(

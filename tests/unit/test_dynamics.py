@@ -19,6 +19,7 @@ from trirotor import (
     preset,
     quaternion_state_from_euler_state,
 )
+from trirotor.model.conventions import Conventions
 from trirotor.model.symbolic import derive_euler_model, has_trirotor_layout
 
 CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
@@ -88,6 +89,29 @@ def test_state_layout_and_shape_errors():
         QuaternionModel(af, reaction="newton")
     with pytest.raises(ValueError, match="rotor_drag: must be one of"):
         QuaternionModel(af, rotor_drag="viscous")
+
+
+def test_conventions_are_one_frozen_validated_value():
+    c = Conventions("paper", "relative")
+    assert c == Conventions(reaction="paper", rotor_drag="relative") and hash(c) == hash(
+        Conventions("paper", "relative")
+    )
+    assert Conventions() == Conventions("physical", "absolute")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.reaction = "physical"
+    with pytest.raises(ValueError, match=r"reaction: must be one of \('physical', 'paper'\)"):
+        Conventions(reaction="newton")
+    with pytest.raises(ValueError, match=r"rotor_drag: must be one of \('absolute', 'relative'\)"):
+        Conventions(rotor_drag="viscous")
+    with pytest.raises(ValueError, match="reaction: must be one of"):
+        derive_euler_model(reaction="newton")
+    af = preset("paper")
+    qm = QuaternionModel(af, reaction="paper", rotor_drag="relative")
+    assert qm.conventions == c and qm.reaction == "paper" and qm.rotor_drag == "relative"
+    em = qm.euler()
+    assert isinstance(em, EulerModel) and em.conventions == c and em.airframe is af
+    assert em.euler() is em and qm.quaternion() is qm and em.quaternion().conventions == c
+    assert EulerModel.from_conventions(af, c).conventions == c
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))

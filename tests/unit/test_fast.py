@@ -42,7 +42,7 @@ def kernel_cache(tmp_path_factory):
 
 def _hover_state(airframe, rng, **conventions):
     """A state near the airframe's spinning hover, moved, tilted and spun up a little."""
-    eq = find_relative_equilibrium(airframe, **conventions)
+    eq = find_relative_equilibrium(QuaternionModel(airframe, **conventions))
     x = np.array(eq.quaternion_state)
     x[0:6] += rng.normal(size=6) * 0.2
     e = x[6:10] + rng.normal(size=4) * 0.05

@@ -75,14 +75,15 @@ def test_figures_of_an_early_end_say_why():
 
 def test_analysis_figures():
     af = preset("balanced")
-    eq = find_equilibrium(af)
+    eq = find_equilibrium(EulerModel(af))
     E = equilibrium_set(EulerModel(af), eq)
-    rel = find_relative_equilibrium(preset("paper"))
-    report = controllability(yaw_free_linearization(preset("paper"), rel))
+    paper = EulerModel(preset("paper"))
+    rel = find_relative_equilibrium(paper)
+    report = controllability(yaw_free_linearization(paper, rel))
     fig = plots.singular_values_figure(E, report)
     assert "dim E = 4" in texts(fig) and "rank 14 of 14" in texts(fig)
     zmap = zero_dynamics_map(
-        preset("paper"), ("d_r", np.geomspace(2e-3, 3e-2, 4)), ("j", np.geomspace(1e-4, 1e-3, 3))
+        paper, ("d_r", np.geomspace(2e-3, 3e-2, 4)), ("j", np.geomspace(1e-4, 1e-3, 3))
     )
     fig = plots.zero_dynamics_map_figure(zmap, {"paper": (5e-3, 5e-4), "stable": (1.5e-2, 5e-4)})
     assert "body drag" in texts(fig) and "body inertia" in texts(fig)

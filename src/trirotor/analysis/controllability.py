@@ -18,10 +18,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.analysis.equilibria import Equilibrium
+from trirotor.analysis.equilibria import Equilibrium, euler_model_at
 from trirotor.analysis.scales import euler_scales
-from trirotor.model.airframe import Airframe
-from trirotor.model.dynamics import EulerModel
+from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.reduced import YawReducedModel
 
 __all__ = [
@@ -86,24 +85,25 @@ def linearize(
     )
 
 
-def euler_linearization(airframe: Airframe, eq: Equilibrium) -> Linearization:
-    """Linearization of the full Euler model (12 + n states) at a true equilibrium."""
-    model = EulerModel(airframe, reaction=eq.reaction, rotor_drag=eq.rotor_drag)
+def euler_linearization(model: EulerModel | QuaternionModel, eq: Equilibrium) -> Linearization:
+    """Linearization of the full Euler form of ``model`` (12 + n states) at a true equilibrium."""
+    model = euler_model_at(model, eq)
     return linearize(
         model.F,
         eq.euler_state,
         eq.torques,
         state_names=model.state_names,
         input_names=model.input_names,
-        state_scale=euler_scales(airframe, eq)[0],
+        state_scale=euler_scales(model.airframe, eq)[0],
     )
 
 
-def yaw_free_linearization(airframe: Airframe, eq: Equilibrium) -> Linearization:
-    """Linearization of the yaw-free model (:class:`YawReducedModel`, 11 + n states) at a
-    (relative) equilibrium: the paper's 14-state q_c of Eq. 30 for the trirotor."""
-    reduced = YawReducedModel(EulerModel(airframe, reaction=eq.reaction, rotor_drag=eq.rotor_drag))
-    scale = np.delete(euler_scales(airframe, eq)[0], 8)  # psi is gone
+def yaw_free_linearization(model: EulerModel | QuaternionModel, eq: Equilibrium) -> Linearization:
+    """Linearization of the yaw-free form of ``model`` (:class:`YawReducedModel`, 11 + n states)
+    at a (relative) equilibrium: the paper's 14-state q_c of Eq. 30 for the trirotor."""
+    euler = euler_model_at(model, eq)
+    reduced = YawReducedModel(euler)
+    scale = np.delete(euler_scales(euler.airframe, eq)[0], 8)  # psi is gone
     return linearize(
         reduced.F,
         eq.reduced_state,

@@ -23,15 +23,21 @@ import numpy as np
 import scipy.optimize
 
 from trirotor.model.airframe import Airframe, unnamed
+from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.dynamics import (
+    EulerModel,
     QuaternionModel,
-    Reaction,
-    RotorDrag,
     euler_state_from_quaternion_state,
 )
 from trirotor.model.rotation import quaternion_from_euler
 
-__all__ = ["Equilibrium", "find_equilibrium", "find_relative_equilibrium", "vertical_in_body"]
+__all__ = [
+    "Equilibrium",
+    "euler_model_at",
+    "find_equilibrium",
+    "find_relative_equilibrium",
+    "vertical_in_body",
+]
 
 Array = jax.Array
 
@@ -74,10 +80,26 @@ class Equilibrium:
     message: str
 
     @property
+    def conventions(self) -> Conventions:
+        """The conventions of the model it was found for."""
+        return Conventions(self.reaction, self.rotor_drag)
+
+    @property
     def reduced_state(self) -> np.ndarray:
         """State of the yaw-free model (:class:`trirotor.model.reduced.YawReducedModel`)."""
         x = self.euler_state
         return np.concatenate([x[0:8], x[9:]])
+
+
+def euler_model_at(model: EulerModel | QuaternionModel, eq: Equilibrium) -> EulerModel:
+    """The Euler form of ``model``, checked to be in the conventions ``eq`` was found in."""
+    if not isinstance(model, EulerModel | QuaternionModel):
+        raise TypeError(
+            f"model: expected an EulerModel or QuaternionModel, got {type(model).__name__}"
+        )
+    if model.conventions != eq.conventions:
+        raise ValueError(f"eq: found in {eq.conventions}, but the model is in {model.conventions}")
+    return model.euler()
 
 
 class _Problem(eqx.Module):
@@ -157,16 +179,19 @@ def _seeds(af: Airframe, reaction: Reaction, spinning: bool, n_random: int, seed
 
 
 def _solve(
-    airframe: Airframe,
+    model: EulerModel | QuaternionModel,
     *,
     spinning: bool,
-    reaction: Reaction,
-    rotor_drag: RotorDrag,
     n_random: int,
     seed: int,
     tolerance: float,
 ) -> Equilibrium:
-    model = QuaternionModel(airframe, reaction=reaction, rotor_drag=rotor_drag)
+    if not isinstance(model, EulerModel | QuaternionModel):
+        raise TypeError(
+            f"model: expected an EulerModel or QuaternionModel, got {type(model).__name__}"
+        )
+    model = model.quaternion()  # the search runs on the quaternion form (no gimbal lock)
+    airframe, reaction, rotor_drag = model.airframe, model.reaction, model.rotor_drag
     seeds, Omega_h, rate_scale, b0 = _seeds(airframe, reaction, spinning, n_random, seed)
     n_primary = len(seeds) // (n_random + 1)
     problem = unnamed(_Problem(model, spinning, jnp.asarray(Omega_h), jnp.asarray(rate_scale)))
@@ -240,45 +265,46 @@ def _solve(
 
 
 def find_equilibrium(
-    airframe: Airframe,
+    model: EulerModel | QuaternionModel,
     *,
-    reaction: Reaction = "physical",
-    rotor_drag: RotorDrag = "absolute",
     n_random: int = 8,
     seed: int = 0,
     tolerance: float = RESIDUAL_TOL,
 ) -> Equilibrium:
-    """A true equilibrium (all velocities and rates zero, rotor speeds constant), or the report
-    that none exists (paper Eq. 23-26), with the smallest residual found."""
-    return _solve(
-        airframe,
-        spinning=False,
-        reaction=reaction,
-        rotor_drag=rotor_drag,
-        n_random=n_random,
-        seed=seed,
-        tolerance=tolerance,
-    )
+    """A true equilibrium of ``model`` (all velocities and rates zero, rotor speeds constant), or
+    the report that none exists (paper Eq. 23-26), with the smallest residual found.
+
+    ``model``'s airframe and conventions are used; the result carries both state forms.
+    """
+    return _solve(model, spinning=False, n_random=n_random, seed=seed, tolerance=tolerance)
 
 
 def find_relative_equilibrium(
-    airframe: Airframe,
+    model: EulerModel | QuaternionModel | Airframe,
     *,
-    reaction: Reaction = "physical",
-    rotor_drag: RotorDrag = "absolute",
     n_random: int = 8,
     seed: int = 0,
     tolerance: float = RESIDUAL_TOL,
+    reaction: Reaction | None = None,
+    rotor_drag: RotorDrag | None = None,
 ) -> Equilibrium:
-    """The spinning hover (paper Eq. 29): fixed position and tilt, constant yaw rate and rotor
-    speeds. Among solutions, the most upright one (thrust direction closest to vertical) and then
-    the slowest spin is returned."""
-    return _solve(
-        airframe,
-        spinning=True,
-        reaction=reaction,
-        rotor_drag=rotor_drag,
-        n_random=n_random,
-        seed=seed,
-        tolerance=tolerance,
-    )
+    """The spinning hover of ``model`` (paper Eq. 29): fixed position and tilt, constant yaw rate
+    and rotor speeds. Among solutions, the most upright one (thrust direction closest to
+    vertical) and then the slowest spin is returned.
+
+    ``model``'s airframe and conventions are used. Transitional: the old form
+    ``find_relative_equilibrium(airframe, reaction=..., rotor_drag=...)`` is still accepted, for
+    the callers in ``trirotor.control`` until they pass their model; ``reaction`` and
+    ``rotor_drag`` are refused together with a model.
+    """
+    if isinstance(model, Airframe):
+        model = QuaternionModel.from_conventions(
+            model,
+            Conventions(
+                "physical" if reaction is None else reaction,
+                "absolute" if rotor_drag is None else rotor_drag,
+            ),
+        )
+    elif reaction is not None or rotor_drag is not None:
+        raise TypeError("reaction, rotor_drag: pass a model in the wanted conventions instead")
+    return _solve(model, spinning=True, n_random=n_random, seed=seed, tolerance=tolerance)

@@ -22,7 +22,8 @@ from trirotor.analysis.equilibria import (
 from trirotor.analysis.stabilizability import StabilizabilityVerdict, stabilizability
 from trirotor.analysis.zero_dynamics import ZeroDynamics, position_decoupling, zero_dynamics
 from trirotor.model.airframe import Airframe
-from trirotor.model.dynamics import EulerModel, Reaction, RotorDrag
+from trirotor.model.conventions import Conventions, Reaction, RotorDrag
+from trirotor.model.dynamics import EulerModel, QuaternionModel
 
 __all__ = ["AnalysisReport", "analyze"]
 
@@ -44,6 +45,10 @@ class AnalysisReport:
     zero_dynamics: ZeroDynamics | None
     closed_form: dict[str, float] | None
     paper_comparison: list[closed_forms.PaperComparison] | None
+
+    @property
+    def conventions(self) -> Conventions:
+        return Conventions(self.reaction, self.rotor_drag)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready numbers (complex numbers as [re, im])."""
@@ -133,18 +138,17 @@ class AnalysisReport:
         }
 
 
-def analyze(
-    airframe: Airframe, *, reaction: Reaction = "physical", rotor_drag: RotorDrag = "absolute"
-) -> AnalysisReport:
-    """Run every analysis of paper Sec. 3 on an airframe."""
-    eq = find_equilibrium(airframe, reaction=reaction, rotor_drag=rotor_drag)
-    rel = find_relative_equilibrium(airframe, reaction=reaction, rotor_drag=rotor_drag)
-    verdict = stabilizability(airframe, equilibrium=eq)
-    ctrb = controllability(yaw_free_linearization(airframe, rel)) if rel.exists else None
+def analyze(model: EulerModel | QuaternionModel) -> AnalysisReport:
+    """Run every analysis of paper Sec. 3 on a model (its airframe, in its conventions)."""
+    airframe, reaction, rotor_drag = model.airframe, model.reaction, model.rotor_drag
+    model = model.euler()
+    eq = find_equilibrium(model)
+    rel = find_relative_equilibrium(model)
+    verdict = stabilizability(model, equilibrium=eq)
+    ctrb = controllability(yaw_free_linearization(model, rel)) if rel.exists else None
     degrees = alpha_rank = zd = None
     singular_set = "not computed (no relative equilibrium)"
     if rel.exists:
-        model = EulerModel(airframe, reaction=reaction, rotor_drag=rotor_drag)
         x = jnp.asarray(rel.euler_state)
         dec = position_decoupling(model, x)
         degrees = dec.degrees
@@ -155,7 +159,7 @@ def analyze(
                 "alpha = R A diag(2 k_i |Omega_i|) J_Omega / m with J_Omega invertible: "
                 "singular exactly where some rotor speed Omega_i = 0"
             )
-            zd = zero_dynamics(airframe, rel)
+            zd = zero_dynamics(model, rel)
         else:
             singular_set = (
                 f"relative degree {degrees} with {airframe.n_rotors} inputs: the position output "

@@ -18,7 +18,7 @@ import numpy as np
 from trirotor.analysis.equilibria import Equilibrium, find_equilibrium
 from trirotor.analysis.scales import euler_scales, time_scale
 from trirotor.model.airframe import Airframe, Rotor
-from trirotor.model.dynamics import EulerModel, Reaction, RotorDrag
+from trirotor.model.dynamics import EulerModel, QuaternionModel
 
 __all__ = [
     "EquilibriumSet",
@@ -86,14 +86,17 @@ class StabilizabilityVerdict:
 
 
 def stabilizability(
-    airframe: Airframe,
+    model: EulerModel | QuaternionModel,
     *,
-    reaction: Reaction = "physical",
-    rotor_drag: RotorDrag = "absolute",
     equilibrium: Equilibrium | None = None,
 ) -> StabilizabilityVerdict:
-    """Theorem 1/2 for any airframe: find an equilibrium, measure E, apply Ishikawa-Sampei."""
-    eq = equilibrium or find_equilibrium(airframe, reaction=reaction, rotor_drag=rotor_drag)
+    """Theorem 1/2 for any model: find an equilibrium, measure E, apply Ishikawa-Sampei.
+
+    ``equilibrium``, if given, is used instead of searching; E is measured in the conventions it
+    was found in.
+    """
+    eq = equilibrium or find_equilibrium(model)
+    airframe = model.airframe
     m = airframe.n_rotors
     if not eq.exists:
         return StabilizabilityVerdict(
@@ -104,8 +107,7 @@ def stabilizability(
             verdict="not LAS: no equilibrium exists",
             reason=f"asymptotic stabilization needs an equilibrium; {eq.message}",
         )
-    model = EulerModel(airframe, reaction=eq.reaction, rotor_drag=eq.rotor_drag)
-    E = equilibrium_set(model, eq)
+    E = equilibrium_set(EulerModel.from_conventions(airframe, eq.conventions), eq)
     spanned = ", ".join(E.directions) + ("" if E.spanned_by_directions else " and others")
     if E.dimension == m:
         return StabilizabilityVerdict(

@@ -19,9 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 import sympy as sp
 
-from trirotor.analysis.equilibria import Equilibrium
+from trirotor.analysis.equilibria import Equilibrium, euler_model_at
 from trirotor.model.airframe import Airframe, unnamed
-from trirotor.model.dynamics import EulerModel, Reaction, RotorDrag
+from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.lie import (
     Decoupling,
     decoupling,
@@ -119,9 +119,16 @@ def zero_dynamics_jacobian(
     return N.T @ A_cl @ N, alpha, A_cl, N
 
 
-def zero_dynamics(airframe: Airframe, eq: Equilibrium) -> ZeroDynamics:
-    """Zero dynamics of the position output at a spinning (or true) equilibrium."""
-    euler = EulerModel(airframe, reaction=eq.reaction, rotor_drag=eq.rotor_drag)
+def zero_dynamics(model: EulerModel | QuaternionModel | Airframe, eq: Equilibrium) -> ZeroDynamics:
+    """Zero dynamics of ``model``'s position output at a spinning (or true) equilibrium.
+
+    Transitional: an :class:`Airframe` in place of the model is still accepted (the model is then
+    built in ``eq``'s conventions), for the caller in ``trirotor.control`` until it passes its
+    model.
+    """
+    if isinstance(model, Airframe):
+        model = EulerModel.from_conventions(model, eq.conventions)
+    euler = euler_model_at(model, eq)
     reduced = YawReducedModel(euler)
     x = jnp.asarray(eq.reduced_state)
     degrees = relative_degree(_position, reduced.f, reduced.g, 0.0, x)
@@ -175,15 +182,13 @@ class ZeroDynamicsMap:
 
 
 def zero_dynamics_map(
-    airframe: Airframe,
+    model: EulerModel | QuaternionModel,
     x: tuple[str, np.ndarray],
     y: tuple[str, np.ndarray],
-    *,
-    reaction: Reaction = "physical",
-    rotor_drag: RotorDrag = "absolute",
 ) -> ZeroDynamicsMap:
-    """Max real part of the position-output zero dynamics over two parameters of a symmetric
-    trirotor (names in ``MAP_PARAMETERS``), vectorized with jax.vmap in one compiled call.
+    """Max real part of the position-output zero dynamics over two parameters of ``model``, a
+    symmetric trirotor (names in ``MAP_PARAMETERS``), vectorized with jax.vmap in one compiled
+    call; ``model``'s airframe and conventions are used.
 
     The spinning hover at each grid point comes from the sympy closed forms
     (:mod:`trirotor.analysis.closed_forms`), which is what makes the sweep vectorizable.
@@ -193,6 +198,7 @@ def zero_dynamics_map(
     for name, _ in (x, y):
         if name not in MAP_PARAMETERS:
             raise ValueError(f"parameter {name!r}: valid names are {sorted(MAP_PARAMETERS)}")
+    airframe, reaction, rotor_drag = model.airframe, model.reaction, model.rotor_drag
     cf.symmetric_parameters(airframe)  # raises for a non-symmetric airframe
     form = cf.trirotor_closed_form(reaction, rotor_drag)
     symbols = (cf.m, cf.g, cf.l, cf.k, cf.j, cf.d_r, cf.J_p, cf.D_p)
@@ -200,7 +206,7 @@ def zero_dynamics_map(
     rate_fn = sp.lambdify(symbols, form.yaw_rate, "jax")
     base = cf.symmetric_parameters(airframe)
     phi, theta = np.pi / 4, -np.arctan(1 / np.sqrt(2.0))
-    reduced0 = YawReducedModel(EulerModel(airframe, reaction=reaction, rotor_drag=rotor_drag))
+    reduced0 = YawReducedModel(model.euler())
 
     def point(xv: jax.Array, yv: jax.Array) -> tuple[jax.Array, jax.Array]:
         af = _with_parameter(_with_parameter(airframe, x[0], xv), y[0], yv)

@@ -26,7 +26,7 @@ Two state forms (n rotors):
 from __future__ import annotations
 
 import abc
-from typing import Literal
+from typing import Self
 
 import equinox as eqx
 import jax
@@ -34,6 +34,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from trirotor.model.airframe import Airframe
+from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.rotation import (
     body_rate_matrix,
     euler_from_quaternion,
@@ -45,6 +46,7 @@ from trirotor.model.rotation import (
 )
 
 __all__ = [
+    "Conventions",
     "EulerModel",
     "QuaternionModel",
     "Reaction",
@@ -53,11 +55,6 @@ __all__ = [
     "euler_state_from_quaternion_state",
     "quaternion_state_from_euler_state",
 ]
-
-Reaction = Literal["physical", "paper"]
-RotorDrag = Literal["absolute", "relative"]
-_REACTIONS = ("physical", "paper")
-_ROTOR_DRAGS = ("absolute", "relative")
 
 
 class _BodyRates(eqx.Module):
@@ -79,6 +76,9 @@ class RotorcraftModel(eqx.Module):
             gravity and drag vanish) or ``"paper"`` (paper Eq. 2: an extra -tau on the body).
         rotor_drag: ``"absolute"`` (default; D_p acts on the rotor's absolute spin rate, paper
             Eq. 13) or ``"relative"`` (on the speed relative to the body, paper Eq. 1).
+
+    Both are validated by :class:`~trirotor.model.conventions.Conventions`, which
+    :attr:`conventions` returns; :meth:`from_conventions` builds a model from one.
     """
 
     airframe: Airframe
@@ -86,10 +86,29 @@ class RotorcraftModel(eqx.Module):
     rotor_drag: RotorDrag = eqx.field(static=True, default="absolute")
 
     def __check_init__(self) -> None:
-        if self.reaction not in _REACTIONS:
-            raise ValueError(f"reaction: must be one of {_REACTIONS}, got {self.reaction!r}")
-        if self.rotor_drag not in _ROTOR_DRAGS:
-            raise ValueError(f"rotor_drag: must be one of {_ROTOR_DRAGS}, got {self.rotor_drag!r}")
+        Conventions(self.reaction, self.rotor_drag)  # raises, naming the field
+
+    @classmethod
+    def from_conventions(cls, airframe: Airframe, conventions: Conventions) -> Self:
+        """This model form of ``airframe`` in ``conventions``."""
+        return cls(airframe, reaction=conventions.reaction, rotor_drag=conventions.rotor_drag)
+
+    @property
+    def conventions(self) -> Conventions:
+        """The reaction and rotor-drag conventions, as one frozen value."""
+        return Conventions(self.reaction, self.rotor_drag)
+
+    def euler(self) -> EulerModel:
+        """The Euler-angle form of this model (same airframe and conventions)."""
+        if isinstance(self, EulerModel):
+            return self
+        return EulerModel.from_conventions(self.airframe, self.conventions)
+
+    def quaternion(self) -> QuaternionModel:
+        """The quaternion form of this model (same airframe and conventions)."""
+        if isinstance(self, QuaternionModel):
+            return self
+        return QuaternionModel.from_conventions(self.airframe, self.conventions)
 
     # ------------------------------------------------------------------ layout
     @property

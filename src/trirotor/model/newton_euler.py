@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from trirotor.model.dynamics import Reaction, RotorDrag
+from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.parameters import ROTOR_FIELDS, SCALAR_FIELDS
 
 __all__ = ["Program", "SymbolicModel", "lie_derivative", "symbolic_model"]
@@ -198,10 +198,7 @@ def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> 
     """Derive F(x, u; p) and the position-output terms for ``n_rotors`` rotors."""
     if n_rotors < 1:
         raise ValueError(f"n_rotors: must be >= 1, got {n_rotors}")
-    if reaction not in ("physical", "paper"):
-        raise ValueError(f"reaction: must be 'physical' or 'paper', got {reaction!r}")
-    if rotor_drag not in ("absolute", "relative"):
-        raise ValueError(f"rotor_drag: must be 'absolute' or 'relative', got {rotor_drag!r}")
+    Conventions(reaction, rotor_drag)  # raises, naming the field and the valid values
     n = n_rotors
     names = list(SCALAR_FIELDS) + [f"{f}_{i + 1}" for i in range(n) for f in ROTOR_FIELDS]
     params = tuple(sp.Symbol(f"p_{name}", real=True) for name in names)

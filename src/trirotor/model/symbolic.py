@@ -26,7 +26,7 @@ import numpy as np
 import sympy as sp
 
 from trirotor.model.airframe import Airframe
-from trirotor.model.dynamics import Reaction, RotorDrag
+from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 
 __all__ = ["LagrangianModel", "derive_euler_model", "has_trirotor_layout"]
 
@@ -178,10 +178,7 @@ def derive_euler_model(
             angles only) or ``"paper"`` (Eq. 2: also -tau on the body moment N_r).
         rotor_drag: ``"absolute"`` (Eq. 13, D_p on Omega + a . omega) or ``"relative"`` (Eq. 1).
     """
-    if reaction not in ("physical", "paper"):
-        raise ValueError(f"reaction: must be 'physical' or 'paper', got {reaction!r}")
-    if rotor_drag not in ("absolute", "relative"):
-        raise ValueError(f"rotor_drag: must be 'absolute' or 'relative', got {rotor_drag!r}")
+    Conventions(reaction, rotor_drag)  # raises, naming the field and the valid values
     if layout is None:
         return _derive(None, reaction, rotor_drag)
     numbers = tuple(

@@ -18,6 +18,7 @@ from trirotor.analysis.stabilizability import random_equilibrium_airframe, stabi
 from trirotor.analysis.zero_dynamics import position_decoupling
 from trirotor.control.relaxed_hover import tilt_from_hover
 from trirotor.model.airframe import Airframe
+from trirotor.model.conventions import REACTIONS
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.lie import relative_degree
 from trirotor.model.rotation import quaternion_from_euler
@@ -92,7 +93,7 @@ def reaction_torque(airframe: Airframe, *, n_points: int = 20, seed: int = 0) ->
     af = _free_vehicle(airframe)
     rng = np.random.default_rng(seed)
     out: dict[str, MomentumRatio] = {}
-    for reaction in ("physical", "paper"):
+    for reaction in REACTIONS:
         model = QuaternionModel(af, reaction=reaction)
         ratios = []
         for _ in range(n_points):
@@ -168,7 +169,7 @@ def theorem2_random_layouts(n_layouts: int, *, seed: int = 0) -> tuple[Theorem2L
     rows = []
     for i in range(n_layouts):
         af = random_equilibrium_airframe(seed + i)
-        v = stabilizability(af)
+        v = stabilizability(EulerModel(af))
         E = v.equilibrium_set
         rows.append(
             Theorem2Layout(

@@ -25,6 +25,7 @@ from trirotor.analysis.report import analyze
 from trirotor.analysis.stabilizability import stabilizability
 from trirotor.analysis.zero_dynamics import zero_dynamics, zero_dynamics_map
 from trirotor.model.airframe import Airframe, preset
+from trirotor.model.dynamics import EulerModel
 from trirotor.reproduce import claims, evidence, flight_claims
 from trirotor.reproduce.evidence_types import (
     Analyses,
@@ -270,18 +271,21 @@ def _model_and_equilibria(
 def _theorems(analyses: Analyses, budget: Budget) -> TheoremEvidence:
     return TheoremEvidence(
         paper=analyses.physical.verdict,
-        balanced=stabilizability(preset("balanced")),
+        balanced=stabilizability(EulerModel(preset("balanced"))),
         layouts=evidence.theorem2_random_layouts(budget.theorem2_layouts),
-        quadrotor=stabilizability(preset("quadrotor")),
+        quadrotor=stabilizability(EulerModel(preset("quadrotor"))),
     )
 
 
 def _zero_dynamics(paper: Airframe, stable: Airframe, budget: Budget) -> ZeroDynamicsEvidence:
     n = budget.map_points
+    stable_model = EulerModel(stable)
     return ZeroDynamicsEvidence(
-        stable=zero_dynamics(stable, find_relative_equilibrium(stable)),
+        stable=zero_dynamics(stable_model, find_relative_equilibrium(stable_model)),
         map=zero_dynamics_map(
-            paper, ("d_r", np.geomspace(1e-4, 1e-1, n)), ("j", np.geomspace(1e-4, 5e-3, n))
+            EulerModel(paper),
+            ("d_r", np.geomspace(1e-4, 1e-1, n)),
+            ("j", np.geomspace(1e-4, 5e-3, n)),
         ),
     )
 
@@ -337,8 +341,8 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         analyses = steps.run(
             STEPS[0],
             lambda: Analyses(
-                physical=analyze(paper, reaction="physical"),
-                paper_reaction=analyze(paper, reaction="paper"),
+                physical=analyze(EulerModel(paper, reaction="physical")),
+                paper_reaction=analyze(EulerModel(paper, reaction="paper")),
             ),
         )
         model, equilibria = steps.run(STEPS[1], lambda: _model_and_equilibria(paper, analyses))

@@ -29,6 +29,7 @@ from trirotor.control.relaxed_hover import (
     stabilized_output_zeroing,
 )
 from trirotor.model.airframe import resolve_airframe
+from trirotor.model.conventions import Conventions
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.rotation import quaternion_from_euler
 from trirotor.simulation import simulate
@@ -171,15 +172,14 @@ class Scenario:
         (linearization and closed-loop spectrum)."""
         d = self.data
         af = resolve_airframe(d["airframe"])
-        conventions = {
-            "reaction": d.get("reaction", "physical"),
-            "rotor_drag": d.get("rotor_drag", "absolute"),
-        }
         try:
-            model = QuaternionModel(af, **conventions)
+            conventions = Conventions(
+                d.get("reaction", "physical"), d.get("rotor_drag", "absolute")
+            )
         except ValueError as exc:
             raise ScenarioError(str(exc)) from None
-        hover = find_relative_equilibrium(af, **conventions)
+        model = QuaternionModel.from_conventions(af, conventions)
+        hover = find_relative_equilibrium(model)
         if not hover.exists:
             raise ScenarioError(f"airframe {af.name!r}: {hover.message}")
         init = d.get("initial", {})
