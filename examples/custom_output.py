@@ -18,7 +18,7 @@ import trirotor as tr
 
 def main(duration: float = 5.0, climb: float = 0.5) -> dict[str, float]:
     model = tr.QuaternionModel(tr.preset("stable"))
-    hover = tr.find_relative_equilibrium(model.airframe)
+    hover = tr.find_relative_equilibrium(model)
     s = tr.state_symbols(model.n_inputs)
     phi, theta, _ = s.euler
     output = tr.SymbolicOutput(

@@ -31,6 +31,7 @@ from trirotor.model.airframe import (  # noqa: E402
     resolve_airframe,
     save_airframe,
 )
+from trirotor.model.conventions import Conventions  # noqa: E402
 from trirotor.model.dynamics import (  # noqa: E402
     EulerModel,
     QuaternionModel,
@@ -121,6 +122,7 @@ __all__ = [
     "Airframe",
     "AirframeError",
     "Circle",
+    "Conventions",
     "EulerModel",
     "OutputZeroing",
     "PositionOutput",

@@ -9,6 +9,7 @@ import numpy as np
 from trirotor.analysis.equilibria import Equilibrium
 from trirotor.analysis.zero_dynamics import zero_dynamics
 from trirotor.model.airframe import Airframe
+from trirotor.model.dynamics import EulerModel
 from trirotor.trajectory import Trajectory
 
 __all__ = ["SafetyReport", "safety_report"]
@@ -57,7 +58,7 @@ def safety_report(
     eigenvalues = None
     warnings = []
     if airframe.n_rotors == 3:
-        zd = zero_dynamics(airframe, hover)
+        zd = zero_dynamics(EulerModel.from_conventions(airframe, hover.conventions), hover)
         eigenvalues = zd.eigenvalues
         if not zd.stable:
             warnings.append(

@@ -32,7 +32,7 @@ from trirotor.control.base import Controller, Law, Signals
 from trirotor.control.lqr import LQRDesign, lqr
 from trirotor.control.output_zeroing import OutputZeroing, PositionOutput, output_zeroing
 from trirotor.control.references import Reference, SetPoint
-from trirotor.model.dynamics import EulerModel, QuaternionModel
+from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.reduced import YawReducedModel
 from trirotor.model.rotation import euler_from_quaternion, euler_rate_matrix
 
@@ -113,9 +113,7 @@ def _design(lin: Linearization, Q: np.ndarray, R: np.ndarray) -> LQRDesign:
 
 
 def _yaw_free(model: QuaternionModel) -> YawReducedModel:
-    return YawReducedModel(
-        EulerModel(model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag)
-    )
+    return YawReducedModel(model.euler())
 
 
 def _linearize(reduced: YawReducedModel, F, eq: Equilibrium, u0, input_names) -> Linearization:
@@ -131,9 +129,7 @@ def _linearize(reduced: YawReducedModel, F, eq: Equilibrium, u0, input_names) ->
 
 
 def _hover(model: QuaternionModel, equilibrium: Equilibrium | None) -> Equilibrium:
-    eq = equilibrium or find_relative_equilibrium(
-        model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag
-    )
+    eq = equilibrium or find_relative_equilibrium(model)
     if not eq.exists:
         raise ValueError(f"no spinning hover to stabilize: {eq.message}")
     return eq

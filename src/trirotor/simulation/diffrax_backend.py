@@ -240,9 +240,7 @@ def _prepare(model, x0, t_span, saveat, options):
     opts = SimulationOptions(**options)
     x0 = np.asarray(x0, dtype=float)
     if isinstance(model, EulerModel):
-        plant = QuaternionModel(
-            model.airframe, reaction=model.reaction, rotor_drag=model.rotor_drag
-        )
+        plant = model.quaternion()
         x0 = np.asarray(jax.vmap(quaternion_state_from_euler_state)(jnp.atleast_2d(x0))).reshape(
             (*x0.shape[:-1], x0.shape[-1] + 1)
         )

@@ -32,6 +32,7 @@ import sympy as sp
 
 from trirotor.model import parameters
 from trirotor.model.airframe import Airframe
+from trirotor.model.conventions import Conventions
 from trirotor.model.dynamics import Reaction, RotorcraftModel, RotorDrag
 from trirotor.model.parameters import parameter_vector
 from trirotor.simulation.fast.references import REFERENCE_SIZE
@@ -370,10 +371,7 @@ def compile_model(
         n, reaction, rotor_drag = model.n_inputs, model.reaction, model.rotor_drag
     else:
         n = int(model)
-    if reaction not in ("physical", "paper"):
-        raise ValueError(f"reaction: must be 'physical' or 'paper', got {reaction!r}")
-    if rotor_drag not in ("absolute", "relative"):
-        raise ValueError(f"rotor_drag: must be 'absolute' or 'relative', got {rotor_drag!r}")
+    Conventions(reaction, rotor_drag)  # raises, naming the field and the valid values
     if n < 1:
         raise ValueError(f"n_rotors: must be >= 1, got {n}")
     extra: tuple[str, ...] = ()
