@@ -12,11 +12,9 @@ import grimp
 ROOT = Path(__file__).resolve().parents[2]
 
 # Cycles known today, each to be broken and then removed from here (the test fails both on a new
-# cycle and on a listed one that is gone). simulation.diffrax_backend imports fast.simulate
-# (simulate_numba, inside simulate/simulate_ensemble) and fast.simulate imports diffrax_backend
-# back (_message, SimulationOptions, inside its functions): move those two into a module both
-# backends import, e.g. trirotor/simulation/options.py.
-KNOWN_CYCLES = [["trirotor.simulation.diffrax_backend", "trirotor.simulation.fast.simulate"]]
+# cycle and on a listed one that is gone). None: both backends import the shared seam
+# (simulation/runs.py) and the front door (simulation/api.py) imports both.
+KNOWN_CYCLES: list[list[str]] = []
 
 
 def _python(code: str, check: bool = False) -> subprocess.CompletedProcess[str]:

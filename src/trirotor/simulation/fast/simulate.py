@@ -9,7 +9,6 @@ simulator's options, events and stopping rules; the results become the same
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -17,13 +16,11 @@ import numpy as np
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.simulation.fast.kernels import CompiledModel, LoweredController, compile_model
 from trirotor.simulation.fast.tableaus import METHODS
+from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajectory
 from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
 
-__all__ = ["STATUSES", "run_batch", "simulate_numba", "warm_up"]
-
-STATUSES = ("completed", "alpha_singular", "non_finite", "divergence", "max_steps")
-"""Trajectory.status by the kernels' status code."""
+__all__ = ["run_batch", "simulate_numba", "warm_up"]
 
 
 def _clip_floor(t1: float) -> float:
@@ -113,24 +110,10 @@ def run_batch(
     return out
 
 
-def simulate_numba(
-    plants: Sequence[QuaternionModel],
-    controllers: Sequence[Any],
-    x0s: np.ndarray,
-    t0: float,
-    t1: float,
-    ts: np.ndarray,
-    opts: Any,
-    floors: Sequence[float],
-    ceilings: Sequence[float],
-    record: dict[str, Any],
-    jumps: np.ndarray,
-) -> list[Trajectory]:
-    """Run i simulates plants[i] under controllers[i] from x0s[i]; all share one kernel module
-    and one controller kind. floors/ceilings: the rotor-speed event limits of each run; jumps:
-    the closed loops' jump times in (t0, t1]."""
-    from trirotor.simulation.diffrax_backend import _message  # the reference simulator's wording
-
+def simulate_numba(runs: Runs) -> list[Trajectory]:
+    """Integrate the runs on the kernels: all share one kernel module (rotor count and
+    conventions) and one controller structure."""
+    plants, controllers, opts = runs.plants, runs.controllers, runs.options
     plant = plants[0]
     kernels = compile_model(plant, controller=controllers[0])
     key = (plant.n_inputs, plant.reaction, plant.rotor_drag)
@@ -154,41 +137,30 @@ def simulate_numba(
     cps = np.stack([lc.params for lc in lowered])
     limits = np.array(
         [[f, c, opts.max_position, opts.max_body_rate, opts.alpha_rcond] for f, c in zip(
-            floors, ceilings, strict=True)], dtype=np.float64
+            runs.floors, runs.ceilings, strict=True)], dtype=np.float64
     )  # fmt: skip
-    out = run_batch(kernels, lowered[0], x0s, ps, cps, limits, ts, opts, t0, t1, jumps)
-    record = {**record, "backend": "numba"}
+    out = run_batch(
+        kernels, lowered[0], runs.x0s, ps, cps, limits, runs.ts, opts, runs.t0, runs.t1,
+        runs.jumps,
+    )  # fmt: skip
+    settings = {**runs.record, "backend": "numba"}
     trajectories = []
-    for i in range(len(x0s)):
-        count = int(out["count"][i])
-        if count == 0:
-            raise ValueError(f"run {i}: no finite state was saved")
-        t = out["t"][i, :count].copy()
-        x = out["x"][i, :count].copy()
-        u = out["u"][i, :count].copy()
-        output = out["y"][i, :count, : lowered[i].n_outputs].copy()
-        reference = out["r"][i, :count].copy() if lowered[i].has_reference else np.zeros((count, 0))
-        status = STATUSES[int(out["status"][i])]
+    for i in range(len(runs.x0s)):
+        n = int(out["count"][i])
+        r = out["r"][i, :n] if lowered[i].has_reference else np.zeros((n, 0))
         trajectories.append(
-            Trajectory(
-                t=t,
-                x=x,
-                u=u,
-                output=output,
-                reference=reference,
-                status=status,
-                message=_message(status, float(t[-1]), x[-1], floors[i]),
-                settings=record,
+            trajectory(
+                out["t"][i, :n].copy(), out["x"][i, :n].copy(), out["u"][i, :n].copy(),
+                out["y"][i, :n, : lowered[i].n_outputs].copy(), r.copy(),
+                STATUSES[int(out["status"][i])], runs.floors[i], settings,
             )
-        )
+        )  # fmt: skip
     return trajectories
 
 
 def warm_up(plant: QuaternionModel) -> CompiledModel:
     """Compile (or load from the disk cache) the kernels ``plant`` runs with, every controller
     kind and method included (one machine-code function serves them all); returns them."""
-    from trirotor.simulation.diffrax_backend import SimulationOptions
-
     kernels = compile_model(plant)
     lowered = kernels.lower(None)
     n = plant.n_inputs

@@ -1,0 +1,124 @@
+"""The front door: ``simulate`` and ``simulate_ensemble`` validate, then hand the runs to the
+diffrax backend (the reference) or the numba fast path; both return the same Trajectory objects.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, Literal
+
+import jax
+import numpy as np
+
+from trirotor.control.base import as_controller
+from trirotor.model.dynamics import EulerModel, QuaternionModel
+from trirotor.simulation import diffrax_backend
+from trirotor.simulation.runs import BACKENDS, Runs, prepare, record, rotor_limits
+from trirotor.simulation.steps import closed_loop_jumps
+from trirotor.trajectory import Trajectory
+
+__all__ = ["simulate", "simulate_ensemble"]
+
+Controller = Callable[[jax.Array, jax.Array], jax.Array]
+
+
+def _check_backend(backend: str) -> None:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
+
+
+def _dispatch(runs: Runs, backend: str, *, batch: bool) -> list[Trajectory]:
+    if backend == "numba":
+        from trirotor.simulation.fast.simulate import simulate_numba  # numba: only when asked
+
+        return simulate_numba(runs)
+    return diffrax_backend.simulate_jax(runs, batch=batch)
+
+
+def simulate(
+    model: QuaternionModel | EulerModel,
+    controller: Controller | None,
+    x0: Sequence[float] | np.ndarray,
+    t_span: tuple[float, float],
+    *,
+    saveat: int | Sequence[float] = 201,
+    settings: dict[str, Any] | None = None,
+    backend: Literal["jax", "numba"] = "jax",
+    jump_times: Sequence[float] = (),
+    **options: Any,
+) -> Trajectory | list[Trajectory]:
+    """Simulate ``model`` under ``controller(t, x) -> u`` from ``x0`` over ``t_span``.
+
+    Args:
+        model: the plant; an :class:`EulerModel` is integrated in its quaternion form.
+        controller: a :class:`~trirotor.control.base.Controller` (e.g. output zeroing), a plain
+            function u(t, x) (jax backend only), or None for zero torque.
+        x0: a state of ``model``, or an array of them (N, n): a batch, solved by one
+            ``jax.vmap``-ed compiled call.
+        t_span: (t0, t1) in s.
+        saveat: number of equally spaced save times, or the times themselves.
+        settings: extra entries recorded on the Trajectory (e.g. the scenario).
+        backend: ``"jax"`` (diffrax, the reference) or ``"numba"``: kernels generated from the
+            model and the law, with the same methods (tsit5, dopri5, rk4), events and results,
+            batches in parallel (:mod:`trirotor.simulation.fast`).
+        jump_times: times (s) where ``controller`` is discontinuous, besides those of its
+            ``reference`` (a switch): no step evaluates the law across one
+            (:mod:`trirotor.simulation.steps`).
+        **options: :class:`~trirotor.simulation.runs.SimulationOptions` fields (solver, rtol,
+            atol, dt, event limits, progress: a progress bar for single runs of the jax backend).
+
+    Returns:
+        A :class:`Trajectory`, or a list of them for a batch. A run stopped by an event ends at
+        the event time, with ``status`` and ``message`` saying why.
+    """
+    _check_backend(backend)
+    controller = as_controller(controller)
+    opts, plant, x0, t0, t1, ts = prepare(model, x0, t_span, saveat, options)
+    floor, ceiling = rotor_limits(x0, opts)
+    jumps = closed_loop_jumps([controller], t0, t1, jump_times)
+    x0s = np.atleast_2d(x0)
+    N = len(x0s)
+    runs = Runs(
+        [plant] * N, [controller] * N, x0s, t0, t1, ts, opts, [floor] * N, [ceiling] * N, jumps,
+        record(opts, plant, t0, t1, jumps, settings),
+    )  # fmt: skip
+    out = _dispatch(runs, backend, batch=x0.ndim == 2)
+    return out if x0.ndim == 2 else out[0]
+
+
+def simulate_ensemble(
+    models: Sequence[QuaternionModel],
+    controllers: Sequence[Controller | None],
+    x0s: Sequence[Sequence[float]] | np.ndarray,
+    t_span: tuple[float, float],
+    *,
+    saveat: int | Sequence[float] = 201,
+    settings: dict[str, Any] | None = None,
+    backend: Literal["jax", "numba"] = "jax",
+    jump_times: Sequence[float] = (),
+    **options: Any,
+) -> list[Trajectory]:
+    """Batch over parameters: run i simulates ``models[i]`` under ``controllers[i]`` from
+    ``x0s[i]``, all in one ``jax.vmap``-ed compiled call. Models and controllers must share their
+    structure (same rotor count, conventions and controller kind) and differ only in numbers, e.g.
+    airframes made with ``eqx.tree_at`` and controllers designed on each. ``backend="numba"``
+    runs them in parallel on the CPU cores instead, with one parameter vector per run. Every run
+    steps onto the jump times of all (``jump_times`` and the controllers' references)."""
+    _check_backend(backend)
+    if not len(models) == len(controllers) == len(x0s):
+        raise ValueError(
+            f"models, controllers, x0s: need equal lengths, got {len(models)}, "
+            f"{len(controllers)}, {len(x0s)}"
+        )
+    controllers = [as_controller(c) for c in controllers]
+    prepared = [prepare(m, x, t_span, saveat, options) for m, x in zip(models, x0s, strict=True)]
+    opts, plant, _, t0, t1, ts = prepared[0]
+    limits = [rotor_limits(p[2], opts) for p in prepared]
+    jumps = closed_loop_jumps(controllers, t0, t1, jump_times)
+    runs = Runs(
+        [p[1] for p in prepared], controllers, np.stack([p[2] for p in prepared]), t0, t1, ts,
+        opts, [f for f, _ in limits], [c for _, c in limits], jumps,
+        record(opts, plant, t0, t1, jumps, settings),
+    )  # fmt: skip
+    diffrax_backend.solve_trees(runs)  # the same structure check for both backends
+    return _dispatch(runs, backend, batch=False)
