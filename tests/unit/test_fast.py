@@ -138,21 +138,26 @@ def test_position_terms_equal_autodiff_lie_derivatives(name, reaction, rotor_dra
 
 
 def test_invariants_substitute_back_to_the_programs():
-    """Hoisting only renames: every kernel expression with its derived parameters substituted is
-    the expression before, and every derived entry depends on parameters alone."""
+    """Hoisting only renames: every kernel expression with its derived parameters substituted
+    equals the expression before, and every derived entry depends on parameters alone."""
     import sympy as sp
 
-    from trirotor.model.newton_euler import symbolic_model
+    from trirotor.model.newton_euler import position_terms, symbolic_model
     from trirotor.simulation.fast.codegen import Invariants
 
     m = symbolic_model(3, "paper", "relative")
     invariants = Invariants("p", m.parameters)
-    exprs = [e for _, e in m.position_terms.assignments] + list(m.position_terms.outputs)
+    terms = position_terms(m)
+    exprs = [e for _, e in terms.assignments] + list(terms.outputs)
     hoisted = [invariants.hoist(e) for e in exprs]
     values = {s: e for s, e in invariants.derived}
     assert len(values) > 0
     assert all(e.free_symbols <= set(m.parameters) for e in values.values())
-    assert all(h.xreplace(values) == e for h, e in zip(hoisted, exprs, strict=True))
+    # equal as expressions (sympy may redistribute a number over a hoisted sum on the way back)
+    assert all(
+        h.xreplace(values) == e or sp.expand(h.xreplace(values) - e) == 0
+        for h, e in zip(hoisted, exprs, strict=True)
+    )
     assert sum(sp.count_ops(h) for h in hoisted) < sum(sp.count_ops(e) for e in exprs)
 
 

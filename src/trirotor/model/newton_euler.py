@@ -34,7 +34,14 @@ import sympy as sp
 from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.parameters import ROTOR_FIELDS, SCALAR_FIELDS
 
-__all__ = ["Program", "SymbolicModel", "lie_derivative", "output_terms", "symbolic_model"]
+__all__ = [
+    "Program",
+    "SymbolicModel",
+    "lie_derivative",
+    "output_terms",
+    "position_terms",
+    "symbolic_model",
+]
 
 Assignment = tuple[sp.Symbol, sp.Expr]
 
@@ -118,15 +125,13 @@ def lie_derivative(
 
 @dataclass(frozen=True)
 class SymbolicModel:
-    """F(x, u; p) and the position-output terms as sympy programs.
+    """F(x, u; p) as a sympy program, with the drift and input columns output terms need.
 
     Attributes:
         state: the 13 + n state symbols [xi, xi_dot, e, omega_r, Omega].
         inputs: the n motor-torque symbols.
         parameters: the symbols of p (order of :func:`~trirotor.model.parameters.parameter_names`).
         rhs: program of x_dot = F(x, u; p), 13 + n outputs.
-        position_terms: program, no inputs, with outputs [xi_ddot(x) (3), beta_0 = L_f xi_ddot
-            (3), alpha = L_g xi_ddot (3 x n, row major)]; y''' = beta_0 - r''' + alpha u (Eq. 35).
     """
 
     n_rotors: int
@@ -136,7 +141,6 @@ class SymbolicModel:
     inputs: tuple[sp.Symbol, ...]
     parameters: tuple[sp.Symbol, ...]
     rhs: Program
-    position_terms: Program
     drift: Program
     """f(x) = F(x, 0): the drift's intermediates, then its 13 + n outputs (named symbols)."""
     rotation: tuple[sp.Symbol, ...]
@@ -209,7 +213,7 @@ def _equations(
 
 @functools.cache
 def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> SymbolicModel:
-    """Derive F(x, u; p) and the position-output terms for ``n_rotors`` rotors."""
+    """Derive F(x, u; p), its drift and its input columns for ``n_rotors`` rotors."""
     if n_rotors < 1:
         raise ValueError(f"n_rotors: must be >= 1, got {n_rotors}")
     Conventions(reaction, rotor_drag)  # raises, naming the field and the valid values
@@ -224,29 +228,12 @@ def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> 
     rhs, _, _ = _equations(b, sym, state, tau, n, reaction, rotor_drag)
     rhs_program = Program(tuple(b.assignments), tuple(rhs))
 
-    # Drift f(x) = F(x, 0) and input columns g_k = dF/du_k, then L_f and L_g of xi_ddot.
+    # Drift f(x) = F(x, 0) and input columns g_k = dF/du_k (the model is affine in u).
     b0 = _Builder("y_")
-    drift, acceleration, R = _equations(b0, sym, state, sp.zeros(n, 1), n, reaction, rotor_drag)
-    base = Program(tuple(b0.assignments), tuple(acceleration))
-    # Along the drift R_dot = R [omega_r]x (paper Eq. 19-20): R(e) is homogeneous of degree 0
-    # and e_dot is E(e) omega_r / 2 plus a multiple of e, whatever |e|.
-    R_dot = R * _skew(sp.Matrix(state[10:13]))
-    tangent = {**dict(zip(state, drift, strict=True)), **dict(zip(R, R_dot, strict=True))}
-    along_f = lie_derivative(base, tangent, "f_")
+    drift, _, R = _equations(b0, sym, state, sp.zeros(n, 1), n, reaction, rotor_drag)
     columns = [
         tuple(lie_derivative(rhs_program, {tau[k]: 1}, f"g{k}_").flattened()) for k in range(n)
     ]
-    alpha_columns = []
-    for k in range(n):
-        column = lie_derivative(base, dict(zip(state, columns[k], strict=True)), f"a{k}_")
-        alpha_columns.append(column)
-    # One program: the drift's intermediates once, then each derivative's own rates.
-    assignments = list(along_f.assignments)
-    seen = {s for s, _ in assignments}
-    for column in alpha_columns:
-        assignments += [(s, e) for s, e in column.assignments if s not in seen]
-    alpha = [alpha_columns[k].outputs[i] for i in range(3) for k in range(n)]
-    position_terms = Program(tuple(assignments), (*base.outputs, *along_f.outputs, *alpha))
     f = b0.let_vector("f", drift)
     return SymbolicModel(
         n_rotors=n,
@@ -256,7 +243,6 @@ def symbolic_model(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag) -> 
         inputs=tuple(tau),
         parameters=params,
         rhs=rhs_program,
-        position_terms=position_terms,
         drift=Program(tuple(b0.assignments), tuple(f)),
         rotation=tuple(R),
         input_columns=tuple(columns),
@@ -305,3 +291,13 @@ def output_terms(
     sigma = [levels[k][i] for i, r in enumerate(degrees) for k in range(r)]
     beta = [levels[r][i] for i, r in enumerate(degrees)]
     return Program(tuple(assignments), (*sigma, *beta, *alpha))
+
+
+def position_terms(model: SymbolicModel) -> Program:
+    """The terms of the position output h = xi by :func:`output_terms`, outputs [xi_ddot(x)
+    (3), beta_0 = L_f xi_ddot (3), alpha = L_g xi_ddot (3 x n, row major)]: y''' = beta_0 -
+    r''' + alpha u for h = xi - r (paper Eq. 35)."""
+    n = model.n_rotors
+    terms = output_terms(model, model.state[0:3], (3, 3, 3), sp.Symbol("t", real=True), {}, "P")
+    sigma, beta, alpha = terms.outputs[:9], terms.outputs[9:12], terms.outputs[12 : 12 + 3 * n]
+    return Program(terms.assignments, (*sigma[2::3], *beta, *alpha))

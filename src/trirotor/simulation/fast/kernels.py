@@ -86,7 +86,7 @@ def kernel_source(
     The module holds the model's ``rhs``, the reference kernels and one kernel per law: the
     built-in laws (:func:`~trirotor.simulation.fast.lowering.builtin_laws`), then ``laws``.
     """
-    from trirotor.model.newton_euler import symbolic_model
+    from trirotor.model.newton_euler import position_terms, symbolic_model
     from trirotor.simulation.fast.codegen import (  # sympy: only to generate
         Invariants,
         generate_invariants,
@@ -110,7 +110,7 @@ def kernel_source(
     terms = generate_kernel(
         "position_terms",
         [("x", m.state), ("p", m.parameters)],
-        m.position_terms,
+        position_terms(m),
         [
             ("acc", ["0", "1", "2"]),
             ("beta0", ["0", "1", "2"]),
