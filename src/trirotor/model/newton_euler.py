@@ -29,10 +29,17 @@ import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
 
+from trirotor.model.algebra import sym as sym_xp
 from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.parameters import ROTOR_FIELDS, SCALAR_FIELDS
+from trirotor.model.rotation import (
+    quaternion_rate_matrix,
+    rotation_matrix_from_quaternion,
+    skew,
+)
 
 __all__ = [
     "Program",
@@ -156,10 +163,6 @@ def _sym_matrix(sym: Mapping[str, sp.Symbol], name: str) -> sp.Matrix:
     )
 
 
-def _skew(v: sp.Matrix) -> sp.Matrix:
-    return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-
-
 def _equations(
     b: _Builder,
     sym: Mapping[str, sp.Symbol],
@@ -197,15 +200,15 @@ def _equations(
     c = 2 if reaction == "paper" else 1
     w_dot = b.let_vector("wd", Jinv * b.let_vector("M", moment - c * A * tau))
     Omega_dot = (tau - d).multiply_elementwise(inv_Jp) - A.T * w_dot
-    # Eq. 19 in the homogeneous form of rotation_matrix_from_quaternion (orthogonal for e != 0)
-    V = _skew(e[1:, 0])
+    # Eq. 19-20 as trirotor.model.rotation writes them (R homogeneous: orthogonal for e != 0)
     n2 = b.let("n2", (e.T * e)[0])
-    R = sp.Matrix(3, 3, list(b.let_vector("R", sp.eye(3) + 2 * (e[0] * V + V * V) / n2)))
+    quaternion = np.array(list(e), dtype=object)
+    R_e = rotation_matrix_from_quaternion(quaternion, sym_xp)
+    R_e = [entry.xreplace({(e.T * e)[0]: n2}) for entry in R_e.ravel()]
+    R = sp.Matrix(3, 3, list(b.let_vector("R", R_e)))
     AF = b.let_vector("AF", A * F)
     acceleration = R * AF * sym["inv_m"] - sp.Matrix([0, 0, sym["g"]])
-    E = sp.Matrix(
-        [[-e[1], -e[2], -e[3]], [e[0], -e[3], e[2]], [e[3], e[0], -e[1]], [-e[2], e[1], e[0]]]
-    )
+    E = sp.Matrix(quaternion_rate_matrix(quaternion, sym_xp).tolist())
     e_dot = E * w / 2 - (n2 - 1) * e  # Eq. 20
     rhs = [*xi_dot, *acceleration, *e_dot, *w_dot, *Omega_dot]
     return rhs, list(acceleration), R
@@ -267,7 +270,7 @@ def output_terms(
     n = model.n_rotors
     x = model.state
     R = sp.Matrix(3, 3, list(model.rotation))
-    R_dot = R * _skew(sp.Matrix(x[10:13]))
+    R_dot = R * sp.Matrix(skew(np.array(x[10:13], dtype=object), sym_xp).tolist())
     tangent = {**dict(zip(x, model.drift.outputs, strict=True)), t: sp.Integer(1), **signals}
     tangent |= dict(zip(model.rotation, R_dot, strict=True))
     top = max(degrees)
