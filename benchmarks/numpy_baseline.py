@@ -38,7 +38,8 @@ import numpy as np
 
 from benchmarks.numpy_model import NumpyVehicle
 from benchmarks.numpy_model import cross as _cross
-from trirotor.control.output_zeroing import OutputZeroing, PositionOutput
+from trirotor.control.output_zeroing import OutputZeroing
+from trirotor.control.outputs import PositionOutput
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
 from trirotor.control.relaxed_hover import RelaxedHover
 from trirotor.model.dynamics import RotorcraftModel

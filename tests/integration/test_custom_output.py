@@ -48,18 +48,18 @@ def _perturbed(controller, index, rng, is_leaf):
 def test_every_number_of_a_law_reaches_its_kernel(example, rng):
     """Each number of the law (every array leaf but the reference and the model, which are
     lowered apart) perturbed in turn: the kernel's u equals the JAX law's."""
-    from trirotor.simulation.fast.lowering import _kept
+    from trirotor.simulation.fast.lowering import kept_leaf
 
     model, controller, x0 = example.design()
     kernels = compile_model(model, controller=controller)
-    leaves = jax.tree.leaves(controller, is_leaf=_kept)
-    numbers = [i for i, leaf in enumerate(leaves) if not _kept(leaf)]
+    leaves = jax.tree.leaves(controller, is_leaf=kept_leaf)
+    numbers = [i for i, leaf in enumerate(leaves) if not kept_leaf(leaf)]
     assert numbers, "the law has numbers to lower"
     law = eqx.filter_jit(lambda c, t, x: c(t, x))
     scale = np.r_[np.full(6, 0.1), np.full(4, 0.01), np.full(3, 0.1), np.full(3, 10.0)]
     x = x0 + rng.normal(size=x0.shape) * scale
     for index in numbers:
-        changed = _perturbed(controller, index, rng, _kept)
+        changed = _perturbed(controller, index, rng, kept_leaf)
         u_jax = np.asarray(law(changed, jnp.asarray(0.7), jnp.asarray(x)))
         u_fast = kernels.lower(changed)(0.7, x)
         assert not np.allclose(u_jax, np.asarray(law(controller, 0.7, jnp.asarray(x))))

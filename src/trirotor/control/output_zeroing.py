@@ -26,12 +26,11 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from trirotor.control.base import Controller, Law, Signals
-from trirotor.control.outputs import PositionOutput
 from trirotor.control.references import Reference
 from trirotor.model.dynamics import RotorcraftModel
 from trirotor.model.lie import decoupling_terms, relative_degree
 
-__all__ = ["OutputZeroing", "PositionOutput", "chain_matrices", "output_zeroing"]
+__all__ = ["OutputZeroing", "chain_matrices", "output_zeroing"]
 
 
 def chain_matrices(degrees: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:

@@ -30,7 +30,8 @@ from trirotor.analysis.controllability import Linearization, linearize
 from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium, vertical_in_body
 from trirotor.control.base import Controller, Law, Signals
 from trirotor.control.lqr import LQRDesign, lqr
-from trirotor.control.output_zeroing import OutputZeroing, PositionOutput, output_zeroing
+from trirotor.control.output_zeroing import OutputZeroing, output_zeroing
+from trirotor.control.outputs import PositionOutput
 from trirotor.control.references import Reference, SetPoint
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.reduced import YawReducedModel

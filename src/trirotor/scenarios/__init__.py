@@ -20,7 +20,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
-from trirotor.control.output_zeroing import PositionOutput, output_zeroing
+from trirotor.control.output_zeroing import output_zeroing
+from trirotor.control.outputs import PositionOutput
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
 from trirotor.control.relaxed_hover import (
     BrysonLimits,

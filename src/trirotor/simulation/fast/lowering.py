@@ -1,4 +1,4 @@
-"""lower(controller): a controller's law traced into sympy, generated as a kernel, and its numbers.
+"""A controller's law traced into sympy and generated as a kernel; its numbers as a vector.
 
 One generic route for every law (:mod:`trirotor.control.base`): the controller's array leaves are
 replaced by symbols (:func:`~trirotor.model.algebra.symbolic_twin`), its ``law`` is called with
@@ -36,14 +36,25 @@ from trirotor.model.dynamics import QuaternionModel, RotorcraftModel
 from trirotor.model.newton_euler import Program, SymbolicModel, output_terms
 from trirotor.simulation.fast.references import JET_ORDER, REFERENCE_SIZE, encode_reference
 
-__all__ = ["JET", "LawSpec", "LoweredLaw", "T", "builtin_laws", "law_key", "lower_law", "trace_law"]
+__all__ = [
+    "JET",
+    "LawSpec",
+    "LoweredLaw",
+    "T",
+    "builtin_keys",
+    "builtin_laws",
+    "kept_leaf",
+    "law_key",
+    "lower_law",
+    "trace_law",
+]
 
 T = sp.Symbol("t", real=True)
 JET = symbol_array("rho", (JET_ORDER + 1, 3))
 """The reference's r(t) and its first three derivatives, rows, as the laws' kernels read them."""
 
 
-def _kept(node: Any) -> bool:
+def kept_leaf(node: Any) -> bool:
     """Leaves that are not numbers of the law: references (encoded apart), models (their
     kernel parameters follow) and plain functions."""
     if isinstance(node, (Reference, RotorcraftModel)):
@@ -54,8 +65,8 @@ def _kept(node: Any) -> bool:
 def law_key(controller: Controller) -> str:
     """The structure of a law: its pytree definition (static fields included) and leaf shapes.
     Two controllers with the same key share one generated kernel."""
-    leaves, treedef = jax.tree.flatten(controller, is_leaf=_kept)
-    shapes = [None if _kept(leaf) else np.shape(leaf) for leaf in leaves]
+    leaves, treedef = jax.tree.flatten(controller, is_leaf=kept_leaf)
+    shapes = [None if kept_leaf(leaf) else np.shape(leaf) for leaf in leaves]
     return f"{type(controller).__name__}:{treedef}:{shapes}"
 
 
@@ -118,7 +129,7 @@ def trace_law(controller: Controller, model: SymbolicModel, prefix: str) -> LawS
             f"controller: {type(controller).__name__} has no law the numba backend can trace; "
             "write it as a trirotor.control.Controller (a law(xp, t, x, signals) method)"
         )
-    twin = symbolic_twin(controller, "c", _kept)
+    twin = symbolic_twin(controller, "c", kept_leaf)
     signals = SymbolicSignals(model, prefix)
     x = np.array(model.state, dtype=object)
     law: Law = twin.tree.law(sym, T, x, signals)
@@ -179,6 +190,7 @@ def builtin_laws(n_rotors: int) -> tuple[Controller, ...]:
 
 @functools.cache
 def builtin_keys(n_rotors: int) -> tuple[str, ...]:
+    """:func:`law_key` of each built-in law, in law-code order (1, 2, ...)."""
     return tuple(law_key(c) for c in builtin_laws(n_rotors))
 
 
@@ -195,8 +207,8 @@ def lower_law(controller: Controller) -> LoweredLaw:
     reference = controller.reference
     head = np.zeros(REFERENCE_SIZE) if reference is None else encode_reference(reference)
     models = [
-        leaf for leaf in jax.tree.leaves(controller, is_leaf=_kept)
+        leaf for leaf in jax.tree.leaves(controller, is_leaf=kept_leaf)
         if isinstance(leaf, RotorcraftModel)
     ]  # fmt: skip
     model = models[0] if models else None
-    return LoweredLaw(np.concatenate([head, leaf_values(controller, _kept)]), model)
+    return LoweredLaw(np.concatenate([head, leaf_values(controller, kept_leaf)]), model)
