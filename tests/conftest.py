@@ -1,7 +1,11 @@
-"""Shared test fixtures. Importing trirotor enables float64 in JAX."""
+"""Shared test fixtures. Importing trirotor enables float64 in JAX.
+
+The random states and inputs the modules share are in tests/helpers.py.
+"""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import diffrax
@@ -79,3 +83,23 @@ def without_thrust(airframe, *, drag: bool = True):
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261212)
+
+
+@pytest.fixture(scope="session")
+def kernel_folder(tmp_path_factory):
+    """This test session's (this xdist worker's) numba kernel cache: empty at the start."""
+    return tmp_path_factory.mktemp("kernels")
+
+
+@pytest.fixture(scope="module")
+def kernel_cache(kernel_folder):
+    """TRIROTOR_CACHE_DIR set to the session's fresh kernel cache for the module that asks for it
+    (the numba backend's tests: the first use compiles from nothing and a second process sees
+    exactly this run's files); the caller's setting is restored after the module."""
+    old = os.environ.get("TRIROTOR_CACHE_DIR")
+    os.environ["TRIROTOR_CACHE_DIR"] = str(kernel_folder)
+    yield kernel_folder
+    if old is None:
+        del os.environ["TRIROTOR_CACHE_DIR"]
+    else:
+        os.environ["TRIROTOR_CACHE_DIR"] = old

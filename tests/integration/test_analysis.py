@@ -14,6 +14,7 @@ import sympy as sp
 from typer.testing import CliRunner
 
 from tests.conftest import integrate
+from tests.unit.test_plots import texts
 from trirotor import EulerModel, QuaternionModel, preset
 from trirotor.analysis import find_equilibrium, find_relative_equilibrium
 from trirotor.analysis.closed_forms import compare_with_paper, trirotor_closed_form
@@ -23,7 +24,11 @@ from trirotor.analysis.controllability import (
     scaled,
     yaw_free_linearization,
 )
-from trirotor.analysis.stabilizability import random_equilibrium_airframe, stabilizability
+from trirotor.analysis.stabilizability import (
+    equilibrium_set,
+    random_equilibrium_airframe,
+    stabilizability,
+)
 from trirotor.analysis.zero_dynamics import (
     alpha_singular_rotors,
     position_decoupling,
@@ -34,6 +39,7 @@ from trirotor.cli import app
 from trirotor.control import lqr
 from trirotor.model.conventions import REACTIONS, ROTOR_DRAGS, Conventions
 from trirotor.model.rotation import rotation_matrix_from_quaternion
+from trirotor.viz import plots
 
 CONVENTIONS = list(itertools.product(REACTIONS, ROTOR_DRAGS))
 
@@ -153,6 +159,7 @@ def test_eq_30_yaw_free_rank_14(reaction, rotor_drag, relative_equilibria):
     )
 
 
+@pytest.mark.slow
 def test_relative_degree_alpha_singular_set_and_zero_dynamics(relative_equilibria):
     af = preset("paper")
     eq = relative_equilibria[("paper", "physical", "absolute")]
@@ -206,6 +213,7 @@ def test_closed_loop_jacobian_equals_differences_of_the_output_zeroing_loop(rela
     np.testing.assert_allclose(np.asarray(A_cl), differences, rtol=0, atol=1e-6 * scale)
 
 
+@pytest.mark.slow
 def test_zero_dynamics_map_agrees_with_pointwise_analysis(relative_equilibria):
     af = preset("paper")
     d_r, j = float(af.body_drag[0, 0]), float(af.inertia[0, 0])
@@ -249,3 +257,21 @@ def test_analyze_cli_json_and_text():
     text = runner.invoke(app, ["analyze", "balanced"])
     assert text.exit_code == 0
     assert "x, y, z, psi" in text.stdout and "zero dynamics" in text.stdout
+
+
+@pytest.mark.slow
+def test_analysis_figures():
+    """The analysis figures (moved from tests/unit/test_plots.py: the map takes about 30 s)."""
+    af = preset("balanced")
+    eq = find_equilibrium(EulerModel(af))
+    E = equilibrium_set(EulerModel(af), eq)
+    paper = EulerModel(preset("paper"))
+    rel = find_relative_equilibrium(paper)
+    report = controllability(yaw_free_linearization(paper, rel))
+    fig = plots.singular_values_figure(E, report)
+    assert "dim E = 4" in texts(fig) and "rank 14 of 14" in texts(fig)
+    zmap = zero_dynamics_map(
+        paper, ("d_r", np.geomspace(2e-3, 3e-2, 4)), ("j", np.geomspace(1e-4, 1e-3, 3))
+    )
+    fig = plots.zero_dynamics_map_figure(zmap, {"paper": (5e-3, 5e-4), "stable": (1.5e-2, 5e-4)})
+    assert "body drag" in texts(fig) and "body inertia" in texts(fig)

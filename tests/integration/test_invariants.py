@@ -1,4 +1,5 @@
-"""Physics invariants along trajectories: angular momentum, energy, Euler vs quaternion, |e| = 1."""
+"""Physics invariants along trajectories: angular momentum, energy, |e| = 1 (Euler vs quaternion
+trajectories: tests/twins/test_models.py)."""
 
 from __future__ import annotations
 
@@ -10,38 +11,21 @@ import numpy as np
 import pytest
 
 from tests.conftest import integrate, smooth_torques, without_thrust
+from tests.helpers import spinning_start
 from trirotor import (
-    EulerModel,
     QuaternionModel,
     preset,
     quaternion_state_from_euler_state,
 )
 from trirotor.model.rotation import (
-    rotation_matrix_from_euler,
     rotation_matrix_from_quaternion,
 )
-
-UPRIGHT = (np.pi / 4, np.arctan(-1.0 / np.sqrt(2.0)), 0.0)  # body diagonal vertical (Eq. 29)
 
 
 def free_vehicle(name="paper"):
     """The preset with gravity, thrust and every drag removed: a free body with spinning rotors."""
     af = without_thrust(preset(name), drag=False)
     return dataclasses.replace(af, gravity=jnp.asarray(0.0), body_drag=jnp.zeros((3, 3)))
-
-
-def spinning_start(af):
-    """Upright, tumbling slowly, rotors at hover speed: a 16-state quaternion state."""
-    hover = np.sqrt(0.98 / (np.sqrt(3.0) * 1.5e-7))
-    xe = jnp.concatenate(
-        [
-            jnp.array([0.1, -0.2, 0.3, 0.5, -0.4, 0.2]),
-            jnp.asarray(UPRIGHT),
-            jnp.array([0.3, -0.2, 0.5]),
-            jnp.full(af.n_rotors, hover),
-        ]
-    )
-    return xe, quaternion_state_from_euler_state(xe)
 
 
 @pytest.mark.parametrize("rotor_drag", ["absolute", "relative"])
@@ -137,30 +121,6 @@ def test_pointwise_energy_rate(reaction, rng):
         if reaction == "paper":
             expected = expected - tau @ (A.T @ omega)
         np.testing.assert_allclose(float(rate), float(expected), rtol=1e-11, atol=1e-11)
-
-
-def test_euler_and_quaternion_trajectories_agree():
-    """2 s under random torques, away from cos(theta) = 0: the two state forms give one motion."""
-    af = preset("paper")
-    em, qm = EulerModel(af), QuaternionModel(af)
-    hover_torque = float(af.rotor_drags[0]) * 1942.0
-    u = smooth_torques(4, 3, mean=hover_torque, amplitude=0.5 * hover_torque)
-    xe0, xq0 = spinning_start(af)
-    _, xe = integrate(lambda t, x: em.F(x, u(t)), xe0, 2.0)
-    _, xq = integrate(lambda t, x: qm.F(x, u(t)), xq0, 2.0)
-    assert np.abs(np.cos(xe[:, 7])).min() > 0.3
-    Re = np.asarray(jax.vmap(rotation_matrix_from_euler)(xe[:, 6:9]))
-    Rq = np.asarray(jax.vmap(rotation_matrix_from_quaternion)(xq[:, 6:10]))
-    omega_e = np.asarray(jax.vmap(lambda x: em._unpack(x)[3])(xe))
-
-    def rel(a, b):
-        return np.abs(a - b).max() / max(1.0, np.abs(b).max())
-
-    assert rel(xe[:, :6], xq[:, :6]) < 1e-8
-    assert rel(Re, Rq) < 1e-8
-    assert rel(omega_e, xq[:, 10:13]) < 1e-8
-    assert rel(xe[:, 12:], xq[:, 13:]) < 1e-8
-    assert np.abs(xq[:, 10:13]).max() > 5.0  # the body really turned
 
 
 def test_quaternion_norm_stays_one_and_is_restored():

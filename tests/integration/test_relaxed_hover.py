@@ -25,6 +25,11 @@ from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate
 
 DESIGNS = {"relaxed_hover": relaxed_hover, "stabilized_output_zeroing": stabilized_output_zeroing}
+# The stabilized design alone takes about 15 s (its runs over 25 s in all): slow.
+DESIGN_NAMES = [
+    pytest.param(name, marks=pytest.mark.slow) if name == "stabilized_output_zeroing" else name
+    for name in sorted(DESIGNS)
+]
 
 
 def perturbed_starts(eq, n=10, seed=0):
@@ -63,7 +68,7 @@ def test_output_zeroing_alone_is_unstable_on_the_default_preset():
     assert any("rotor speed margin" in w for w in report.warnings)
 
 
-@pytest.mark.parametrize("name", sorted(DESIGNS))
+@pytest.mark.parametrize("name", DESIGN_NAMES)
 def test_flies_the_default_preset_from_perturbed_starts(name):
     af = preset("paper")
     model = QuaternionModel(af)
@@ -84,7 +89,7 @@ def test_flies_the_default_preset_from_perturbed_starts(name):
         assert report.min_rotor_margin >= 0.5 and report.min_thrust_margin > 0
 
 
-@pytest.mark.parametrize("name", sorted(DESIGNS))
+@pytest.mark.parametrize("name", DESIGN_NAMES)
 @pytest.mark.parametrize("shaping", ["step", "minimum_jerk"])
 def test_the_papers_move(name, shaping):
     af = preset("paper")
@@ -105,6 +110,7 @@ def test_the_papers_move(name, shaping):
     assert tilt.max() < 30.0 and speeds.min() > 0.5 * np.abs(eq.rotor_speeds).min()
 
 
+@pytest.mark.slow
 def test_quadrotor_gets_an_ordinary_hover_lqr():
     af = preset("quadrotor")
     model = QuaternionModel(af)

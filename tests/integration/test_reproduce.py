@@ -63,6 +63,9 @@ CLAIMS = (
 )
 VERDICTS = {"confirmed", "refuted", "holds only for some parameters"}
 
+# Every test here reads the one `trirotor reproduce --quick` run of the report fixture (minutes).
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory) -> Path:

@@ -37,6 +37,7 @@ def paper():
     return af, model, np.asarray(eq.quaternion_state)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["setpoint", "spiral"])
 def test_output_error_follows_the_designed_linear_dynamics(kind, stable):
     """sigma(t) = expm((A - B K) t) sigma(0) while alpha is regular."""
@@ -103,6 +104,7 @@ def test_non_finite_divergence_and_step_limit_events(paper):
         simulate(model, None, hover, (1.0, 1.0))
 
 
+@pytest.mark.slow
 def test_batch_equals_single_runs(stable):
     _, model, hover = stable
     starts = []
@@ -140,6 +142,7 @@ def test_netcdf_round_trip_is_exact_and_atomic(stable, tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc"]
 
 
+@pytest.mark.slow
 def test_h1_from_several_attitudes_on_the_stable_preset(stable):
     _, model, hover = stable
     target = np.array([1.0, 0.0, 0.0])
@@ -158,6 +161,7 @@ def test_h1_from_several_attitudes_on_the_stable_preset(stable):
         np.testing.assert_allclose(r.euler[-1][:2], UPRIGHT[:2], atol=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("shaping", ["step", "minimum_jerk"])
 def test_h2_spiral_with_the_50_s_switch(shaping, stable):
     _, model, hover = stable
@@ -170,6 +174,7 @@ def test_h2_spiral_with_the_50_s_switch(shaping, stable):
     np.testing.assert_allclose(r.euler[-1][:2], UPRIGHT[:2], atol=np.radians(0.2))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("frequency", [0.05, 0.2, 0.5])
 def test_h3_circle_tracking(frequency, stable):
     _, model, hover = stable
@@ -197,6 +202,7 @@ def test_fast_circles_lose_a_rotor(stable):
     assert r.status == "alpha_singular" and r.t_end < 1.0
 
 
+@pytest.mark.slow
 def test_every_shipped_scenario_runs(tmp_path):
     names = list_scenarios()
     assert {"h1-setpoint", "h2-spiral", "h3-circle", "h1-paper-airframe"} <= set(names)
@@ -216,6 +222,7 @@ def test_every_shipped_scenario_runs(tmp_path):
         load_scenario("h1-setpoint").with_overrides({"initial.colour": 1})
 
 
+@pytest.mark.slow
 def test_parameter_ensemble_equals_single_runs(stable):
     """Batched over parameters (body drag) in one compiled call."""
     import equinox as eqx

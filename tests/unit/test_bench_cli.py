@@ -1,12 +1,10 @@
 """`trirotor bench` and the benchmark scripts: they find the checkout's benchmarks/ folder, and
-say what to do without one. Nothing here runs the benchmark itself (it takes minutes)."""
+say what to do without one. Nothing here runs the benchmark itself (it takes minutes); the same
+in fresh processes is tests/integration/test_bench_scripts.py."""
 
 from __future__ import annotations
 
 import ast
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 from typer.testing import CliRunner
@@ -31,23 +29,6 @@ def test_bench_without_a_checkout_prints_one_line_and_exits_2(tmp_path):
     assert not out.exists()
 
 
-def test_bench_without_a_checkout_from_a_shell(tmp_path):
-    """The same in a fresh process, as a user would see it: one line, no traceback."""
-    env = {**os.environ, CHECKOUT_ENV: str(tmp_path)}
-    proc = subprocess.run(
-        [sys.executable, "-c", "from trirotor.cli import app; app()", "bench", "--quick"],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 2
-    assert proc.stderr.splitlines() == [NO_CHECKOUT]
-    assert proc.stdout == ""
-    assert list(tmp_path.iterdir()) == []
-
-
 def test_find_checkout(tmp_path, monkeypatch):
     assert find_checkout([ROOT / "tests" / "unit"]) == ROOT
     assert find_checkout([ROOT]) == ROOT
@@ -62,23 +43,6 @@ def test_find_checkout(tmp_path, monkeypatch):
     assert find_checkout() is None
     monkeypatch.setenv(CHECKOUT_ENV, str(ROOT))
     assert find_checkout() == ROOT
-
-
-def test_benchmark_scripts_run_from_anywhere(tmp_path):
-    """`python benchmarks/run.py` and `python benchmarks/baselines.py` import the checkout's
-    `benchmarks` package without it on the path (here: their --help, after the imports)."""
-    env = {**os.environ, "PYTHONPATH": str(PACKAGE.parent)}
-    for script, usage in (("run.py", "--quick"), ("baselines.py", "--check-reference")):
-        proc = subprocess.run(
-            [sys.executable, str(ROOT / "benchmarks" / script), "--help"],
-            cwd=tmp_path,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        assert proc.returncode == 0, proc.stderr
-        assert usage in proc.stdout
 
 
 def test_the_package_never_imports_the_benchmarks_at_import_time():

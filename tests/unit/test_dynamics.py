@@ -1,4 +1,5 @@
-"""The state equations: input-affine structure, Euler/quaternion agreement, symbolic twin."""
+"""The state equations: input-affine structure, state layout, conventions, the symbolic model's
+export; their twins (Euler vs quaternion, sympy vs numeric) are in tests/twins/test_models.py."""
 
 from __future__ import annotations
 
@@ -11,11 +12,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from tests.helpers import random_state, random_torques
 from trirotor import (
     PRESETS,
     EulerModel,
     QuaternionModel,
-    euler_state_from_quaternion_state,
     preset,
     quaternion_state_from_euler_state,
 )
@@ -23,28 +24,6 @@ from trirotor.model.conventions import Conventions
 from trirotor.model.symbolic import derive_euler_model, has_trirotor_layout
 
 CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
-
-
-def random_euler_state(rng, airframe, scale=1.0):
-    """A random Euler state away from cos(theta) = 0, rotor speeds around hover."""
-    n = airframe.n_rotors
-    hover = np.sqrt(
-        float(airframe.mass * airframe.gravity) / float(airframe.thrust_coefficients.sum())
-    )
-    x = np.concatenate(
-        [
-            rng.normal(size=3),
-            rng.normal(size=3),
-            [rng.uniform(-np.pi, np.pi), rng.uniform(-1.2, 1.2), rng.uniform(-np.pi, np.pi)],
-            scale * rng.normal(size=3) * 5.0,
-            hover * rng.uniform(0.5, 1.5, size=n) * rng.choice([-1.0, 1.0], size=n),
-        ]
-    )
-    return x
-
-
-def random_torques(rng, airframe):
-    return rng.normal(size=airframe.n_rotors) * 5.0 * float(airframe.rotor_drags.max()) * 1000
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
@@ -57,7 +36,7 @@ def test_f_and_g_are_exact(name, reaction, rotor_drag, rng):
         F = eqx.filter_jit(model.F)
         dF_du = eqx.filter_jit(lambda m, x, u: jax.jacfwd(m.F, argnums=1)(x, u))
         for _ in range(5):
-            xe = jnp.asarray(random_euler_state(rng, af))
+            xe = jnp.asarray(random_state(rng, af, "euler"))
             x = xe if Model is EulerModel else quaternion_state_from_euler_state(xe)
             u = jnp.asarray(random_torques(rng, af))
             f, g = model.affine(x)
@@ -114,66 +93,6 @@ def test_conventions_are_one_frozen_validated_value():
     assert EulerModel.from_conventions(af, c).conventions == c
 
 
-@pytest.mark.parametrize("name", sorted(PRESETS))
-@pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
-def test_euler_and_quaternion_vector_fields_agree(name, reaction, rotor_drag, rng):
-    """d/dt of the Euler state mapped into quaternion form equals the quaternion vector field."""
-    af = preset(name)
-    em = EulerModel(af, reaction=reaction, rotor_drag=rotor_drag)
-    qm = QuaternionModel(af, reaction=reaction, rotor_drag=rotor_drag)
-    for _ in range(5):
-        xe = jnp.asarray(random_euler_state(rng, af))
-        u = jnp.asarray(random_torques(rng, af))
-        xq, xq_dot = jax.jvp(quaternion_state_from_euler_state, (xe,), (em.F(xe, u),))
-        np.testing.assert_allclose(
-            np.asarray(qm.F(xq, u)), np.asarray(xq_dot), rtol=1e-11, atol=1e-9
-        )
-        np.testing.assert_allclose(
-            np.asarray(euler_state_from_quaternion_state(xq)),
-            np.asarray(xe),
-            rtol=1e-12,
-            atol=1e-12,
-        )
-
-
-@pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
-def test_symbolic_lagrangian_equals_numeric_trirotor(reaction, rotor_drag, rng):
-    """Lagrange (sympy, Eq. 10-14) vs Newton-Euler (JAX) at 25 random states and inputs."""
-    af = preset("paper")
-    lagrange = derive_euler_model(reaction=reaction, rotor_drag=rotor_drag)
-    assert len(lagrange.state) == 15
-    twin = lagrange.numeric(lagrange.parameter_values(af))
-    model = EulerModel(af, reaction=reaction, rotor_drag=rotor_drag)
-    F = eqx.filter_jit(model.F)
-    worst = 0.0
-    for _ in range(25):
-        x = random_euler_state(rng, af)
-        u = random_torques(rng, af)
-        expected = twin(x, u)
-        actual = np.asarray(F(jnp.asarray(x), jnp.asarray(u)))
-        worst = max(worst, np.linalg.norm(actual - expected) / np.linalg.norm(expected))
-    assert worst < 1e-10
-
-
-def test_symbolic_twin_with_general_inertia_and_other_layouts(rng):
-    """Full (non-diagonal) J_r and D_r on the trirotor, and the quadrotor/hexarotor layouts."""
-    base = preset("paper")
-    J = np.array([[5e-4, 2e-5, -1e-5], [2e-5, 6e-4, 3e-5], [-1e-5, 3e-5, 4.5e-4]])
-    D = np.array([[5e-3, 1e-4, 0.0], [1e-4, 4e-3, -2e-4], [0.0, -2e-4, 6e-3]])
-    skewed = dataclasses.replace(base, inertia=jnp.asarray(J), body_drag=jnp.asarray(D))
-    cases = [(skewed, None), (preset("quadrotor"), "layout"), (preset("hexarotor"), "layout")]
-    for af, use_layout in cases:
-        lagrange = derive_euler_model(af if use_layout else None)
-        twin = lagrange.numeric(lagrange.parameter_values(af))
-        F = eqx.filter_jit(EulerModel(af).F)
-        for _ in range(20):
-            x = random_euler_state(rng, af)
-            u = random_torques(rng, af)
-            expected = twin(x, u)
-            actual = np.asarray(F(jnp.asarray(x), jnp.asarray(u)))
-            assert np.linalg.norm(actual - expected) / np.linalg.norm(expected) < 1e-10
-
-
 def test_symbolic_model_exports_latex_and_rejects_other_layouts():
     lagrange = derive_euler_model()
     tex = lagrange.latex()
@@ -191,7 +110,7 @@ def test_symbolic_model_exports_latex_and_rejects_other_layouts():
 def test_reaction_conventions_differ_by_the_extra_torque(rng):
     """The paper's Eq. 2 adds exactly -A tau to J_r omega_dot (the input matrix doubles)."""
     af = preset("paper")
-    x = quaternion_state_from_euler_state(jnp.asarray(random_euler_state(rng, af)))
+    x = quaternion_state_from_euler_state(jnp.asarray(random_state(rng, af, "euler")))
     g_phys = QuaternionModel(af).g(x)
     g_paper = QuaternionModel(af, reaction="paper").g(x)
     A = np.asarray(af.axes).T

@@ -6,12 +6,6 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from trirotor import preset
-from trirotor.analysis.controllability import controllability, yaw_free_linearization
-from trirotor.analysis.equilibria import find_equilibrium, find_relative_equilibrium
-from trirotor.analysis.stabilizability import equilibrium_set
-from trirotor.analysis.zero_dynamics import zero_dynamics_map
-from trirotor.model.dynamics import EulerModel
 from trirotor.trajectory import Trajectory
 from trirotor.viz import plots
 
@@ -71,19 +65,3 @@ def test_figures_of_an_early_end_say_why():
     fig = plots.fig4_time_histories(synthetic(status="alpha_singular"))
     assert "run stopped: rotor 2 speed fell" in texts(fig)
     assert "attitude (deg)" in texts(fig) and "motor torque (N m)" in texts(fig)
-
-
-def test_analysis_figures():
-    af = preset("balanced")
-    eq = find_equilibrium(EulerModel(af))
-    E = equilibrium_set(EulerModel(af), eq)
-    paper = EulerModel(preset("paper"))
-    rel = find_relative_equilibrium(paper)
-    report = controllability(yaw_free_linearization(paper, rel))
-    fig = plots.singular_values_figure(E, report)
-    assert "dim E = 4" in texts(fig) and "rank 14 of 14" in texts(fig)
-    zmap = zero_dynamics_map(
-        paper, ("d_r", np.geomspace(2e-3, 3e-2, 4)), ("j", np.geomspace(1e-4, 1e-3, 3))
-    )
-    fig = plots.zero_dynamics_map_figure(zmap, {"paper": (5e-3, 5e-4), "stable": (1.5e-2, 5e-4)})
-    assert "body drag" in texts(fig) and "body inertia" in texts(fig)

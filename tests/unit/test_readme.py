@@ -17,16 +17,3 @@ def test_ci_runs_exactly_the_readme_test_command():
     assert "pytest" in test and "trirotor" in run
     ci_lines = (ROOT / ".ci" / "run").read_text().splitlines()
     assert ci_lines[-1] == test
-
-
-def test_readme_quickstart_runs(tmp_path, monkeypatch):
-    block = re.search(
-        r"## Quickstart\n\n```python\n(.+?)\n```", (ROOT / "README.md").read_text(), re.S
-    )
-    assert block is not None
-    monkeypatch.chdir(tmp_path)
-    namespace: dict = {}
-    exec(compile(block.group(1), "README quickstart", "exec"), namespace)
-    assert namespace["x_dot"].shape == (16,)
-    assert (tmp_path / "paper.toml").exists() and (tmp_path / "h1.nc").exists()
-    assert namespace["run"].status == "completed"

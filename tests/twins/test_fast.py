@@ -1,18 +1,14 @@
-"""The numba backend (trirotor.simulation.fast): generated kernels, laws, integrators, events,
-batches, cache.
+"""The numba backend (trirotor.simulation.fast) against the reference implementations:
+generated kernels, laws, integrators, step placement and events.
 
 Every comparison is against the reference: QuaternionModel.F, the JAX references and the diffrax
-simulator, on the same method and steps. The kernel cache of this module is a temporary folder,
-so the first use compiles from nothing and the subprocess test sees exactly this run's files.
+simulator, on the same method and steps. The backend's own checks (hoisting, flop counts,
+rejected controllers, batches, the kernel cache) are in tests/integration/test_fast.py; both use
+the session's fresh kernel cache (the kernel_cache fixture in tests/conftest.py), so the first use
+compiles from nothing.
 """
 
 from __future__ import annotations
-
-import json
-import os
-import subprocess
-import sys
-import textwrap
 
 import equinox as eqx
 import jax
@@ -20,35 +16,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from tests.helpers import near_hover_state, random_state
 from trirotor import QuaternionModel, preset
-from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.control.references import Circle, SetPoint, Spiral, Switched
 from trirotor.scenarios import load_scenario
-from trirotor.simulation import simulate, simulate_ensemble
+from trirotor.simulation import simulate
 
-
-@pytest.fixture(scope="module", autouse=True)
-def kernel_cache(tmp_path_factory):
-    """A fresh kernel cache for this module (TRIROTOR_CACHE_DIR)."""
-    folder = tmp_path_factory.mktemp("kernels")
-    old = os.environ.get("TRIROTOR_CACHE_DIR")
-    os.environ["TRIROTOR_CACHE_DIR"] = str(folder)
-    yield folder
-    if old is None:
-        del os.environ["TRIROTOR_CACHE_DIR"]
-    else:
-        os.environ["TRIROTOR_CACHE_DIR"] = old
-
-
-def _hover_state(airframe, rng, **conventions):
-    """A state near the airframe's spinning hover, moved, tilted and spun up a little."""
-    eq = find_relative_equilibrium(QuaternionModel(airframe, **conventions))
-    x = np.array(eq.quaternion_state)
-    x[0:6] += rng.normal(size=6) * 0.2
-    e = x[6:10] + rng.normal(size=4) * 0.05
-    x[6:10] = e / np.linalg.norm(e)
-    x[10:13] += rng.normal(size=3)
-    return x
+pytestmark = pytest.mark.usefixtures("kernel_cache")
 
 
 def _relative_error(a, b):
@@ -70,20 +44,6 @@ RHS_CASES = [
 ]
 
 
-def _random_state(af, rng):
-    """A state near hover speed with an unnormalised quaternion (|e| != 1 is exercised)."""
-    hover = np.sqrt(float(af.mass * af.gravity) / float(af.thrust_coefficients.sum()))
-    n = af.n_rotors
-    return np.concatenate(
-        [
-            rng.normal(size=6),
-            rng.normal(size=4),
-            rng.normal(size=3) * 5.0,
-            hover * rng.uniform(0.3, 1.5, size=n) * rng.choice([-1.0, 1.0], size=n),
-        ]
-    )
-
-
 @pytest.mark.parametrize(("name", "reaction", "rotor_drag"), RHS_CASES)
 def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
     from trirotor.simulation.fast import compile_model
@@ -95,7 +55,7 @@ def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
     F = eqx.filter_jit(model.F)
     n = af.n_rotors
     for _ in range(20):
-        x = _random_state(af, rng)  # |e| != 1: the norm-restoring term is exercised
+        x = random_state(rng, af, "unnormalised")  # |e| != 1: the norm-restoring term is exercised
         u = rng.normal(size=n) * 1e3 * float(af.rotor_drags.max())
         ref = np.asarray(F(jnp.asarray(x), jnp.asarray(u)))
         fast = kernels.F(x, u, p)
@@ -130,54 +90,11 @@ def test_position_terms_equal_autodiff_lie_derivatives(name, reaction, rotor_dra
 
     acc, beta0, alpha = np.empty(3), np.empty(3), np.empty((3, n))
     for _ in range(10):
-        x = _random_state(af, rng)
+        x = random_state(rng, af, "unnormalised")
         kernels.module.position_terms(x, p, acc, beta0, alpha)
         for got, ref in zip((acc, beta0, alpha), terms(jnp.asarray(x)), strict=True):
             ref = np.asarray(ref)
             assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max(), (got, ref)
-
-
-def test_invariants_substitute_back_to_the_programs():
-    """Hoisting only renames: every kernel expression with its derived parameters substituted is
-    the expression before, and every derived entry depends on parameters alone."""
-    import sympy as sp
-
-    from trirotor.model.newton_euler import symbolic_model
-    from trirotor.simulation.fast.codegen import Invariants
-
-    m = symbolic_model(3, "paper", "relative")
-    invariants = Invariants("p", m.parameters)
-    exprs = [e for _, e in m.position_terms.assignments] + list(m.position_terms.outputs)
-    hoisted = [invariants.hoist(e) for e in exprs]
-    values = {s: e for s, e in invariants.derived}
-    assert len(values) > 0
-    assert all(e.free_symbols <= set(m.parameters) for e in values.values())
-    assert all(h.xreplace(values) == e for h, e in zip(hoisted, exprs, strict=True))
-    assert sum(sp.count_ops(h) for h in hoisted) < sum(sp.count_ops(e) for e in exprs)
-
-
-def test_flop_counts_and_parameter_layout():
-    from trirotor.simulation.fast import compile_model, parameter_names, parameter_vector
-
-    kernels = compile_model(3, "physical", "absolute")
-    flops = kernels.flops
-    laws = {f"law_{k}" for k in range(1, len(kernels.module.LAW_NAMES))}
-    assert kernels.module.LAW_NAMES == (
-        "none", "RelaxedHover", "OutputZeroing", "StabilizedOutputZeroing"
-    )  # fmt: skip
-    assert set(flops) == {"rhs", "position_terms"} | laws
-    assert all(isinstance(v, int) and v > 0 for v in flops.values())
-    af = preset("paper")
-    p = parameter_vector(af)
-    names = parameter_names(3)
-    assert len(p) == len(names) == len(kernels.module.PARAMETER_NAMES)
-    assert p[names.index("m")] == pytest.approx(0.10)
-    assert p[names.index("kh_2")] == pytest.approx(1.5e-7)
-    q = kernels.parameters(af)
-    assert q.shape == (kernels.n_parameters,) and len(q) > len(p)
-    np.testing.assert_array_equal(q[: len(p)], p)
-    with pytest.raises(ValueError, match="rotors"):
-        kernels.parameters(preset("quadrotor"))
 
 
 REFERENCES = [
@@ -237,26 +154,6 @@ def test_stabilized_output_zeroing_law_matches_reference(h2_spiral, rng):
         )
 
 
-def test_lower_rejects_unsupported_controllers():
-    from trirotor.control.base import Feedback
-    from trirotor.simulation.fast import compile_model
-
-    with pytest.raises(ValueError, match="Feedback has no law the numba backend can trace"):
-        compile_model(3, controller=Feedback(lambda t, x: x[:3]))
-
-    class Unknown:
-        pass
-
-    with pytest.raises(ValueError, match="Unknown has no law the numba backend can trace"):
-        compile_model(3, controller=Unknown())
-    plant = QuaternionModel(preset("paper"))
-    with pytest.raises(ValueError, match="solver: 'dopri8' is not available"):
-        simulate(plant, None, np.r_[np.zeros(6), 1, 0, 0, 0, np.zeros(3), np.ones(3)], (0, 1),
-                 backend="numba", solver="dopri8")  # fmt: skip
-    with pytest.raises(ValueError, match="backend"):
-        simulate(plant, None, np.zeros(16), (0, 1), backend="torch")
-
-
 # --------------------------------------------------------------------------- against diffrax
 
 
@@ -276,7 +173,7 @@ def _compare(plant, controller, x0, t1, **options):
 
 def test_rk4_open_loop_matches_reference(rng):
     plant = QuaternionModel(preset("paper"))
-    x0 = _hover_state(plant.airframe, rng)
+    x0 = near_hover_state(rng, plant.airframe)
     fast, ref = _compare(plant, None, x0, 1.0, solver="rk4", dt=1e-3)
     assert _relative_error(fast.x, ref.x) < 1e-10
     assert fast.u.shape == ref.u.shape and not fast.u.any()
@@ -289,6 +186,7 @@ def h2_spiral():
     return load_scenario("h2-spiral").build()
 
 
+@pytest.mark.slow
 def test_rk4_output_zeroing_spiral_matches_reference(h2_spiral):
     plant, controller, x0 = h2_spiral
     fast, ref = _compare(plant, controller, x0, 2.0, solver="rk4", dt=1e-3)
@@ -351,75 +249,10 @@ def test_alpha_singular_event_on_paper_airframe():
 
 def test_adaptive_matches_tight_reference(rng):
     plant = QuaternionModel(preset("stable"))
-    x0 = _hover_state(plant.airframe, rng)
+    x0 = near_hover_state(rng, plant.airframe)
     ref = simulate(plant, None, x0, (0.0, 1.0), saveat=21, solver="dopri8", rtol=1e-12, atol=1e-12)
     for solver in ("tsit5", "dopri5"):
         fast = simulate(plant, None, x0, (0.0, 1.0), saveat=21, backend="numba", solver=solver,
                         rtol=1e-10, atol=1e-10)  # fmt: skip
         assert fast.status == ref.status == "completed"
         assert _relative_error(fast.x, ref.x) < 1e-8, solver
-
-
-# --------------------------------------------------------------------------- batches, cache
-
-
-def test_batch_equals_single_runs(h2_spiral, rng):
-    plant, controller, x0 = h2_spiral
-    x0s = np.repeat(x0[None], 3, axis=0)
-    x0s[:, 0:3] += rng.normal(size=(3, 3)) * 0.2
-    batch = simulate(plant, controller, x0s, (0.0, 1.0), saveat=11, backend="numba", solver="rk4",
-                     dt=1e-3)  # fmt: skip
-    for x, run in zip(x0s, batch, strict=True):
-        single = simulate(plant, controller, x, (0.0, 1.0), saveat=11, backend="numba",
-                          solver="rk4", dt=1e-3)  # fmt: skip
-        np.testing.assert_array_equal(run.x, single.x)
-        np.testing.assert_array_equal(run.u, single.u)
-        assert run.status == single.status
-    # per-run parameters: airframes that differ in their numbers, each run with its own floor
-    base = preset("paper")
-    airframes = [
-        base,
-        eqx.tree_at(lambda a: a.mass, base, jnp.asarray(0.12)),
-        eqx.tree_at(lambda a: a.body_drag, base, 1.5e-2 * jnp.eye(3)),
-    ]
-    plants = [QuaternionModel(af) for af in airframes]
-    starts = [_hover_state(af, rng) for af in airframes]
-    runs = simulate_ensemble(plants, [None] * 3, starts, (0.0, 0.5), saveat=6, backend="numba",
-                             solver="rk4", dt=1e-3)  # fmt: skip
-    for p, x, run in zip(plants, starts, runs, strict=True):
-        single = simulate(p, None, x, (0.0, 0.5), saveat=6, backend="numba", solver="rk4", dt=1e-3)
-        np.testing.assert_array_equal(run.x, single.x)
-
-
-def test_second_process_loads_the_cached_kernels(kernel_cache):
-    from trirotor.simulation.fast import warm_up
-
-    plant = QuaternionModel(preset("paper"))
-    kernels = warm_up(plant)  # compiled in this process by now
-    stamp = kernels.path.stat().st_mtime_ns
-    script = textwrap.dedent(
-        """
-        import json
-        from trirotor import QuaternionModel, preset
-        from trirotor.simulation.fast import warm_up
-        k = warm_up(QuaternionModel(preset("paper")))
-        names = ("simulate_one", "simulate_batch", "rhs")
-        stats = {n: getattr(k.module, n).stats for n in names}
-        print(json.dumps({
-            "path": str(k.path), "generated": k.generated,
-            "hits": {n: sum(s.cache_hits.values()) for n, s in stats.items()},
-            "misses": {n: sum(s.cache_misses.values()) for n, s in stats.items()},
-        }))
-        """
-    )
-    env = {**os.environ, "TRIROTOR_CACHE_DIR": str(kernel_cache)}
-    done = subprocess.run(
-        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120
-    )
-    assert done.returncode == 0, done.stderr
-    report = json.loads(done.stdout.strip().splitlines()[-1])
-    assert report["path"] == str(kernels.path)
-    assert report["generated"] is False  # the generated source was reused ...
-    assert kernels.path.stat().st_mtime_ns == stamp  # ... untouched
-    assert all(report["hits"][n] >= 1 for n in report["hits"])  # and numba loaded machine code
-    assert all(report["misses"][n] == 0 for n in report["misses"])

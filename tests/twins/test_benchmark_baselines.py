@@ -33,35 +33,12 @@ from benchmarks.open_loop import (
     open_loop_case,
     open_loop_reference,
 )
+from tests.helpers import random_states
 from trirotor import PRESETS, QuaternionModel, preset
 from trirotor.control.references import Circle, SetPoint, Spiral, Switched
 from trirotor.simulation import simulate
 
 CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
-
-
-def random_states(rng, airframe, count, *, scale=1.0):
-    """Random quaternion states (|e| off 1 by up to 2 %), rotor speeds around hover."""
-    n = airframe.n_rotors
-    hover = np.sqrt(
-        float(airframe.mass * airframe.gravity) / float(airframe.thrust_coefficients.sum())
-    )
-    xs = []
-    for _ in range(count):
-        e = rng.normal(size=4)
-        e *= rng.uniform(0.98, 1.02) / np.linalg.norm(e)
-        xs.append(
-            np.concatenate(
-                [
-                    scale * rng.normal(size=3),
-                    rng.normal(size=3),
-                    e,
-                    5.0 * rng.normal(size=3),
-                    hover * rng.uniform(0.5, 1.5, size=n) * rng.choice([-1.0, 1.0], size=n),
-                ]
-            )
-        )
-    return np.array(xs)
 
 
 # --------------------------------------------------------------------------- numpy vehicle

@@ -1,0 +1,164 @@
+"""The numba backend (trirotor.simulation.fast) on its own: the code generator's hoisting, flop
+counts and parameter layout, the controllers it rejects, batches against single runs, and the
+kernel cache.
+
+Its comparisons with the reference implementations (QuaternionModel.F, the JAX references and
+laws, the diffrax simulator) are in tests/twins/test_fast.py. The kernel cache is a temporary
+folder for this test session (the kernel_cache fixture in tests/conftest.py, shared with the
+twins), so the first use compiles from nothing and the subprocess test sees exactly this run's
+files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tests.helpers import near_hover_state
+from trirotor import QuaternionModel, preset
+from trirotor.scenarios import load_scenario
+from trirotor.simulation import simulate, simulate_ensemble
+
+pytestmark = pytest.mark.usefixtures("kernel_cache")
+
+
+def test_invariants_substitute_back_to_the_programs():
+    """Hoisting only renames: every kernel expression with its derived parameters substituted is
+    the expression before, and every derived entry depends on parameters alone."""
+    import sympy as sp
+
+    from trirotor.model.newton_euler import symbolic_model
+    from trirotor.simulation.fast.codegen import Invariants
+
+    m = symbolic_model(3, "paper", "relative")
+    invariants = Invariants("p", m.parameters)
+    exprs = [e for _, e in m.position_terms.assignments] + list(m.position_terms.outputs)
+    hoisted = [invariants.hoist(e) for e in exprs]
+    values = {s: e for s, e in invariants.derived}
+    assert len(values) > 0
+    assert all(e.free_symbols <= set(m.parameters) for e in values.values())
+    assert all(h.xreplace(values) == e for h, e in zip(hoisted, exprs, strict=True))
+    assert sum(sp.count_ops(h) for h in hoisted) < sum(sp.count_ops(e) for e in exprs)
+
+
+def test_flop_counts_and_parameter_layout():
+    from trirotor.simulation.fast import compile_model, parameter_names, parameter_vector
+
+    kernels = compile_model(3, "physical", "absolute")
+    flops = kernels.flops
+    laws = {f"law_{k}" for k in range(1, len(kernels.module.LAW_NAMES))}
+    assert kernels.module.LAW_NAMES == (
+        "none", "RelaxedHover", "OutputZeroing", "StabilizedOutputZeroing"
+    )  # fmt: skip
+    assert set(flops) == {"rhs", "position_terms"} | laws
+    assert all(isinstance(v, int) and v > 0 for v in flops.values())
+    af = preset("paper")
+    p = parameter_vector(af)
+    names = parameter_names(3)
+    assert len(p) == len(names) == len(kernels.module.PARAMETER_NAMES)
+    assert p[names.index("m")] == pytest.approx(0.10)
+    assert p[names.index("kh_2")] == pytest.approx(1.5e-7)
+    q = kernels.parameters(af)
+    assert q.shape == (kernels.n_parameters,) and len(q) > len(p)
+    np.testing.assert_array_equal(q[: len(p)], p)
+    with pytest.raises(ValueError, match="rotors"):
+        kernels.parameters(preset("quadrotor"))
+
+
+def test_lower_rejects_unsupported_controllers():
+    from trirotor.control.base import Feedback
+    from trirotor.simulation.fast import compile_model
+
+    with pytest.raises(ValueError, match="Feedback has no law the numba backend can trace"):
+        compile_model(3, controller=Feedback(lambda t, x: x[:3]))
+
+    class Unknown:
+        pass
+
+    with pytest.raises(ValueError, match="Unknown has no law the numba backend can trace"):
+        compile_model(3, controller=Unknown())
+    plant = QuaternionModel(preset("paper"))
+    with pytest.raises(ValueError, match="solver: 'dopri8' is not available"):
+        simulate(plant, None, np.r_[np.zeros(6), 1, 0, 0, 0, np.zeros(3), np.ones(3)], (0, 1),
+                 backend="numba", solver="dopri8")  # fmt: skip
+    with pytest.raises(ValueError, match="backend"):
+        simulate(plant, None, np.zeros(16), (0, 1), backend="torch")
+
+
+@pytest.fixture(scope="module")
+def h2_spiral():
+    """(plant, output zeroing, x0) of the paper's spiral on the stable-zero-dynamics airframe."""
+    return load_scenario("h2-spiral").build()
+
+
+# --------------------------------------------------------------------------- batches, cache
+
+
+def test_batch_equals_single_runs(h2_spiral, rng):
+    plant, controller, x0 = h2_spiral
+    x0s = np.repeat(x0[None], 3, axis=0)
+    x0s[:, 0:3] += rng.normal(size=(3, 3)) * 0.2
+    batch = simulate(plant, controller, x0s, (0.0, 1.0), saveat=11, backend="numba", solver="rk4",
+                     dt=1e-3)  # fmt: skip
+    for x, run in zip(x0s, batch, strict=True):
+        single = simulate(plant, controller, x, (0.0, 1.0), saveat=11, backend="numba",
+                          solver="rk4", dt=1e-3)  # fmt: skip
+        np.testing.assert_array_equal(run.x, single.x)
+        np.testing.assert_array_equal(run.u, single.u)
+        assert run.status == single.status
+    # per-run parameters: airframes that differ in their numbers, each run with its own floor
+    base = preset("paper")
+    airframes = [
+        base,
+        eqx.tree_at(lambda a: a.mass, base, jnp.asarray(0.12)),
+        eqx.tree_at(lambda a: a.body_drag, base, 1.5e-2 * jnp.eye(3)),
+    ]
+    plants = [QuaternionModel(af) for af in airframes]
+    starts = [near_hover_state(rng, af) for af in airframes]
+    runs = simulate_ensemble(plants, [None] * 3, starts, (0.0, 0.5), saveat=6, backend="numba",
+                             solver="rk4", dt=1e-3)  # fmt: skip
+    for p, x, run in zip(plants, starts, runs, strict=True):
+        single = simulate(p, None, x, (0.0, 0.5), saveat=6, backend="numba", solver="rk4", dt=1e-3)
+        np.testing.assert_array_equal(run.x, single.x)
+
+
+def test_second_process_loads_the_cached_kernels(kernel_cache):
+    from trirotor.simulation.fast import warm_up
+
+    plant = QuaternionModel(preset("paper"))
+    kernels = warm_up(plant)  # compiled in this process by now
+    stamp = kernels.path.stat().st_mtime_ns
+    script = textwrap.dedent(
+        """
+        import json
+        from trirotor import QuaternionModel, preset
+        from trirotor.simulation.fast import warm_up
+        k = warm_up(QuaternionModel(preset("paper")))
+        names = ("simulate_one", "simulate_batch", "rhs")
+        stats = {n: getattr(k.module, n).stats for n in names}
+        print(json.dumps({
+            "path": str(k.path), "generated": k.generated,
+            "hits": {n: sum(s.cache_hits.values()) for n, s in stats.items()},
+            "misses": {n: sum(s.cache_misses.values()) for n, s in stats.items()},
+        }))
+        """
+    )
+    env = {**os.environ, "TRIROTOR_CACHE_DIR": str(kernel_cache)}
+    done = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["path"] == str(kernels.path)
+    assert report["generated"] is False  # the generated source was reused ...
+    assert kernels.path.stat().st_mtime_ns == stamp  # ... untouched
+    assert all(report["hits"][n] >= 1 for n in report["hits"])  # and numba loaded machine code
+    assert all(report["misses"][n] == 0 for n in report["misses"])

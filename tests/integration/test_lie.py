@@ -1,0 +1,52 @@
+"""Lie derivatives by autodiff against finite differences (against sympy, and the yaw-free model
+against the full one: tests/twins/test_models.py)."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from trirotor import EulerModel, preset
+from trirotor.model.lie import decoupling, relative_degree
+
+
+def test_position_decoupling_matches_finite_differences():
+    """alpha = d(xi_ddot)/dx g and beta = d(xi_ddot)/dx f, checked by central differences."""
+    af = preset("paper")
+    model = EulerModel(af)
+    rng = np.random.default_rng(2)
+    x = jnp.asarray(
+        np.concatenate(
+            [rng.normal(size=6), [0.7, -0.5, 0.3], rng.normal(size=3), [1900.0, 2000.0, 1800.0]]
+        )
+    )
+
+    def h(t, z):
+        return z[0:3]
+
+    degrees = relative_degree(h, model.f, model.g, 0.0, x)
+    assert degrees == (3, 3, 3)
+    dec = decoupling(h, model.f, model.g, degrees)
+    acc = lambda z: model.f(z)[3:6]  # noqa: E731  (L_f^2 h: the drift acceleration)
+    f0, g0 = model.affine(x)
+
+    def directional(v, eps):
+        return (acc(x + eps * v) - acc(x - eps * v)) / (2 * eps)
+
+    scale = float(jnp.linalg.norm(x))
+    beta_fd = directional(f0 / jnp.linalg.norm(f0), 1e-6 * scale) * jnp.linalg.norm(f0)
+    np.testing.assert_allclose(np.asarray(dec.beta(0.0, x)), np.asarray(beta_fd), rtol=1e-6)
+    alpha_fd = jnp.stack(
+        [
+            directional(g0[:, j] / jnp.linalg.norm(g0[:, j]), 1e-6 * scale)
+            * jnp.linalg.norm(g0[:, j])
+            for j in range(3)
+        ],
+        axis=1,
+    )
+    np.testing.assert_allclose(np.asarray(dec.alpha(0.0, x)), np.asarray(alpha_fd), rtol=1e-6)
+    # chains: sigma = [x, x_dot, x_ddot, y, ...]
+    sigma = np.asarray(dec.chains(0.0, x))
+    np.testing.assert_allclose(sigma[[0, 3, 6]], np.asarray(x[0:3]))
+    np.testing.assert_allclose(sigma[[1, 4, 7]], np.asarray(x[3:6]))
+    np.testing.assert_allclose(sigma[[2, 5, 8]], np.asarray(f0[3:6]), rtol=1e-12)
