@@ -187,6 +187,7 @@ def test_relative_degree_alpha_singular_set_and_zero_dynamics(relative_equilibri
     assert zd.eigenvalues[-1] == 0.0
 
 
+@pytest.mark.slow
 def test_closed_loop_jacobian_equals_differences_of_the_output_zeroing_loop(relative_equilibria):
     """A_cl (implicit-function form) against central differences of z -> F(z, -alpha^-1 beta)."""
     import equinox as eqx
@@ -231,6 +232,7 @@ def test_zero_dynamics_map_agrees_with_pointwise_analysis(relative_equilibria):
     assert grid.max_real_part[0, 0] > 0 > grid.max_real_part[1, 1]
 
 
+@pytest.mark.slow
 def test_analyze_cli_json_and_text():
     runner = CliRunner()
     result = runner.invoke(app, ["analyze", "paper", "--json"])

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import trirotor
 from trirotor.cli import CHECKOUT_ENV, NO_CHECKOUT
 
@@ -32,6 +34,7 @@ def test_bench_without_a_checkout_from_a_shell(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_benchmark_scripts_run_from_anywhere(tmp_path):
     """`python benchmarks/run.py` and `python benchmarks/baselines.py` import the checkout's
     `benchmarks` package without it on the path (here: their --help, after the imports)."""

@@ -107,6 +107,7 @@ def h2_spiral():
 # --------------------------------------------------------------------------- batches, cache
 
 
+@pytest.mark.slow
 def test_batch_equals_single_runs(h2_spiral, rng):
     plant, controller, x0 = h2_spiral
     x0s = np.repeat(x0[None], 3, axis=0)

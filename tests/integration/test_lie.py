@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from trirotor import EulerModel, preset
 from trirotor.model.lie import decoupling, relative_degree
 
 
+@pytest.mark.slow
 def test_position_decoupling_matches_finite_differences():
     """alpha = d(xi_ddot)/dx g and beta = d(xi_ddot)/dx f, checked by central differences."""
     af = preset("paper")

@@ -5,9 +5,12 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow
 def test_readme_quickstart_runs(tmp_path, monkeypatch):
     block = re.search(
         r"## Quickstart\n\n```python\n(.+?)\n```", (ROOT / "README.md").read_text(), re.S

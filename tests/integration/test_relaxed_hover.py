@@ -53,6 +53,7 @@ def perturbed_starts(eq, n=10, seed=0):
     return np.stack(starts)
 
 
+@pytest.mark.slow
 def test_output_zeroing_alone_is_unstable_on_the_default_preset():
     """The analysis reports unstable zero dynamics at the upright spinning hover; the simulation
     of output zeroing alone then ends in an alpha-singular event (see also test_simulation)."""
@@ -89,6 +90,7 @@ def test_flies_the_default_preset_from_perturbed_starts(name):
         assert report.min_rotor_margin >= 0.5 and report.min_thrust_margin > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", DESIGN_NAMES)
 @pytest.mark.parametrize("shaping", ["step", "minimum_jerk"])
 def test_the_papers_move(name, shaping):

@@ -86,6 +86,7 @@ class _NaNAfter:
         return jnp.where(t > 0.05, jnp.nan, 1.0) * self.u
 
 
+@pytest.mark.slow
 def test_non_finite_divergence_and_step_limit_events(paper):
     af, model, hover = paper
     u = np.full(3, float(af.rotor_drags[0]) * 1942.17)
@@ -120,6 +121,7 @@ def test_batch_equals_single_runs(stable):
         np.testing.assert_allclose(b.u, single.u, rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_netcdf_round_trip_is_exact_and_atomic(stable, tmp_path, monkeypatch):
     _, model, hover = stable
     ctrl = output_zeroing(model, PositionOutput(Circle([0.0, 0.0, 0.0])), jnp.asarray(hover))
@@ -193,6 +195,7 @@ def test_h3_circle_tracking(frequency, stable):
     assert abs(spin_period - orbit_period) > 0.1 * orbit_period  # unequal periods (paper Fig. 5)
 
 
+@pytest.mark.slow
 def test_fast_circles_lose_a_rotor(stable):
     _, model, hover = stable
     x0 = hover.copy()

@@ -45,6 +45,7 @@ def test_rk4_keeps_fourth_order_across_the_reference_switch(switch):
     assert all(order > 3.5 for order in orders), orders
 
 
+@pytest.mark.slow
 def test_user_jump_times_restore_the_order_of_a_discontinuous_controller():
     """A torque step at 0.5 s in a plain callable: first order unless its time is declared."""
     plant = QuaternionModel(preset("paper"))

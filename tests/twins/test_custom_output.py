@@ -30,6 +30,7 @@ def example():
     return module
 
 
+@pytest.mark.slow
 def test_custom_output_flies_on_both_backends(example, capsys):
     result = example.main(duration=2.0)
     assert result["degrees"] == (3, 2, 2)

@@ -197,6 +197,7 @@ def test_rk4_output_zeroing_spiral_matches_reference(h2_spiral):
     np.testing.assert_allclose(fast.output, ref.output, rtol=0, atol=1e-10)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("switch", [0.5, 0.5003])  # on the grid, and inside a step
 def test_rk4_relaxed_hover_move_matches_reference(switch):
     """The steps onto the switch (trirotor.simulation.steps) are the same in both backends."""
@@ -238,6 +239,7 @@ def test_adaptive_steps_clip_at_the_switch_as_diffrax():
     assert _relative_error(fast.x, ref.x) < 1e-10
 
 
+@pytest.mark.slow
 def test_alpha_singular_event_on_paper_airframe():
     """Output zeroing alone loses rotor 1 near t = 3.06 s: the same step of the same method."""
     plant, controller, x0 = load_scenario("h1-paper-airframe").build()
