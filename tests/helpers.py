@@ -7,13 +7,18 @@ helpers' contract (tests compare against bounds found with these numbers).
 
 from __future__ import annotations
 
+import itertools
+
 import jax.numpy as jnp
 import numpy as np
 
 from trirotor import QuaternionModel, quaternion_state_from_euler_state
 from trirotor.analysis.equilibria import find_relative_equilibrium
+from trirotor.model.conventions import REACTIONS, ROTOR_DRAGS
 
 ATTITUDES = ("quaternion", "unnormalised", "euler")
+CONVENTIONS = list(itertools.product(REACTIONS, ROTOR_DRAGS))
+"""Every (reaction, rotor_drag) pair, for parametrized tests."""
 UPRIGHT = (np.pi / 4, np.arctan(-1.0 / np.sqrt(2.0)), 0.0)  # body diagonal vertical (Eq. 29)
 
 

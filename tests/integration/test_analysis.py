@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 
 import control
@@ -14,6 +13,7 @@ import sympy as sp
 from typer.testing import CliRunner
 
 from tests.conftest import integrate
+from tests.helpers import CONVENTIONS
 from tests.unit.test_plots import texts
 from trirotor import EulerModel, QuaternionModel, preset
 from trirotor.analysis import find_equilibrium, find_relative_equilibrium
@@ -37,11 +37,9 @@ from trirotor.analysis.zero_dynamics import (
 )
 from trirotor.cli import app
 from trirotor.control import lqr
-from trirotor.model.conventions import REACTIONS, ROTOR_DRAGS, Conventions
+from trirotor.model.conventions import Conventions
 from trirotor.model.rotation import rotation_matrix_from_quaternion
 from trirotor.viz import plots
-
-CONVENTIONS = list(itertools.product(REACTIONS, ROTOR_DRAGS))
 
 
 @pytest.fixture(scope="module")

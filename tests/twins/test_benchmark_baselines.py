@@ -33,13 +33,10 @@ from benchmarks.open_loop import (
     open_loop_case,
     open_loop_reference,
 )
-from tests.helpers import random_states
+from tests.helpers import CONVENTIONS, random_states
 from trirotor import PRESETS, QuaternionModel, preset
 from trirotor.control.references import Circle, SetPoint, Spiral, Switched
 from trirotor.simulation import simulate
-
-CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
-
 
 # --------------------------------------------------------------------------- numpy vehicle
 

@@ -6,7 +6,6 @@ reduced model and the full model, and the autodiff Lie derivatives and sympy's.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 
 import equinox as eqx
 import jax
@@ -16,7 +15,7 @@ import pytest
 import sympy as sp
 
 from tests.conftest import integrate, smooth_torques
-from tests.helpers import random_state, random_torques, spinning_start
+from tests.helpers import CONVENTIONS, random_state, random_torques, spinning_start
 from trirotor import (
     PRESETS,
     EulerModel,
@@ -29,8 +28,6 @@ from trirotor.model.lie import input_lie_derivative, lie_derivatives, relative_d
 from trirotor.model.reduced import YawReducedModel
 from trirotor.model.rotation import rotation_matrix_from_euler, rotation_matrix_from_quaternion
 from trirotor.model.symbolic import derive_euler_model
-
-CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))

@@ -4,7 +4,6 @@ export; their twins (Euler vs quaternion, sympy vs numeric) are in tests/twins/t
 from __future__ import annotations
 
 import dataclasses
-import itertools
 
 import equinox as eqx
 import jax
@@ -12,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tests.helpers import random_state, random_torques
+from tests.helpers import CONVENTIONS, random_state, random_torques
 from trirotor import (
     PRESETS,
     EulerModel,
@@ -22,8 +21,6 @@ from trirotor import (
 )
 from trirotor.model.conventions import Conventions
 from trirotor.model.symbolic import derive_euler_model, has_trirotor_layout
-
-CONVENTIONS = list(itertools.product(("physical", "paper"), ("absolute", "relative")))
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
