@@ -93,8 +93,7 @@ class Controller(eqx.Module):
         """The law's mathematics in the array namespace ``xp``."""
 
     def _law(self, t: Array, x: Array) -> Law:
-        t = jnp.asarray(t, dtype=float)
-        return self.law(jnp, t, x, JaxSignals(self.reference, t, x))
+        return _evaluate(self, jnp.asarray(t, dtype=float), x)
 
     def __call__(self, t: Array, x: Array) -> Array:
         """The torques u(t, x)."""
@@ -115,6 +114,13 @@ class Controller(eqx.Module):
     def jump_times(self) -> tuple[float, ...]:
         """Times (s) where the law jumps: its reference's (:mod:`trirotor.simulation.steps`)."""
         return () if self.reference is None else self.reference.jump_times()
+
+
+@eqx.filter_jit
+def _evaluate(controller: Controller, t: Array, x: Array) -> Law:
+    """The law in JAX, traced once per structure and reused by every caller inside a trace
+    (vector field, events, recorded torques and outputs) instead of traced again by each."""
+    return controller.law(jnp, t, x, JaxSignals(controller.reference, t, x))
 
 
 class Feedback(Controller):

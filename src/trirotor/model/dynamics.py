@@ -181,11 +181,11 @@ class RotorcraftModel(eqx.Module):
 
     def f(self, x: Array) -> Array:
         """Drift vector field f(x) (paper Eq. 15 / 22)."""
-        return self.affine(x)[0]
+        return _affine(self, x)[0]
 
     def g(self, x: Array) -> Array:
         """Input matrix g(x), shape (n_states, n_inputs) (paper Eq. 15 / 22)."""
-        return self.affine(x)[1]
+        return _affine(self, x)[1]
 
     @abc.abstractmethod
     def affine(self, x: Array) -> tuple[Array, Array]:
@@ -194,7 +194,7 @@ class RotorcraftModel(eqx.Module):
     def F(self, x: Array, u: Array) -> Array:
         """x_dot = f(x) + g(x) u for motor torques u (N m)."""
         self._check(x, u)
-        f, g = self.affine(x)
+        f, g = _affine(self, x)
         return f + g @ u
 
     def vector_field(self, t: Array, x: Array, u: Array) -> Array:
@@ -225,6 +225,13 @@ class RotorcraftModel(eqx.Module):
         af = self.airframe
         H_body = af.inertia @ omega + af.axes.T @ (af.spin_inertias * self.spin_rates(omega, Omega))
         return af.mass * jnp.cross(xi, xi_dot) + R @ H_body
+
+
+@eqx.filter_jit
+def _affine(model: RotorcraftModel, x: Array) -> tuple[Array, Array]:
+    """``model.affine(x)`` traced once per model structure: the Lie derivatives and the
+    simulators call f and g many times inside one trace, and each call reuses this one."""
+    return model.affine(x)
 
 
 class QuaternionModel(RotorcraftModel):
