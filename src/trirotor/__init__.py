@@ -66,6 +66,7 @@ if TYPE_CHECKING:  # what the lazy names below resolve to, for type checkers and
     from trirotor.simulation import simulate, simulate_ensemble
     from trirotor.trajectory import Trajectory
     from trirotor.viz import plots
+    from trirotor.viz.viewer import view
 
 # name -> the module it comes from; a name that is the module itself maps to None (plots).
 _LAZY: dict[str, tuple[str, str | None]] = {
@@ -99,6 +100,7 @@ _LAZY: dict[str, tuple[str, str | None]] = {
     "load_scenario": ("trirotor.scenarios", "load_scenario"),
     "list_scenarios": ("trirotor.scenarios", "list_scenarios"),
     "plots": ("trirotor.viz.plots", None),
+    "view": ("trirotor.viz.viewer", "view"),
 }
 
 
@@ -158,5 +160,6 @@ __all__ = [
     "stabilizability",
     "stabilized_output_zeroing",
     "state_symbols",
+    "view",
     "zero_dynamics",
 ]

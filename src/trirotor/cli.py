@@ -283,6 +283,46 @@ def animate(
 
 
 @app.command()
+def view(
+    trajectories: Annotated[
+        list[Path], typer.Argument(help="trajectory NetCDF files (trirotor simulate), overlaid")
+    ],
+    out: Annotated[Path, typer.Option(help="HTML file")] = Path("view.html"),
+    airframe: Annotated[
+        str | None,
+        typer.Option(help="preset or TOML file for every run; default: the one each recorded"),
+    ] = None,
+) -> None:
+    """Write an interactive 3D viewer of saved runs: one HTML file that opens from disk."""
+    from trirotor.files import unwritable
+    from trirotor.trajectory import Trajectory
+    from trirotor.viz.viewer import view as make_viewer
+
+    def fail(message: str) -> typer.Exit:
+        typer.echo(f"error: {message}", err=True)
+        return typer.Exit(code=2)
+
+    problem = unwritable(out)
+    if problem:
+        raise fail(f"--out {out}: {problem}")
+    runs = []
+    for path in trajectories:
+        if not path.is_file():
+            raise fail(f"{path}: no such file")
+        try:
+            runs.append(Trajectory.load(path))
+        except (OSError, KeyError, ValueError) as exc:
+            raise fail(f"{path}: not a trirotor trajectory file ({exc})") from None
+    frames = _load(airframe) if airframe else None
+    try:
+        viewer = make_viewer(runs, airframes=frames, names=[p.stem for p in trajectories])
+    except (AirframeError, ValueError) as exc:
+        raise fail(str(exc)) from None
+    path = viewer.save(out)
+    typer.echo(f"written {path} ({path.stat().st_size / 1e6:.1f} MB)")
+
+
+@app.command()
 def reproduce(
     out: Annotated[Path, typer.Option(help="report folder")] = Path("trirotor-report"),
     quick: Annotated[

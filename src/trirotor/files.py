@@ -6,7 +6,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["write_text_atomic"]
+__all__ = ["unwritable", "write_text_atomic"]
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
@@ -21,3 +21,23 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def unwritable(path: str | os.PathLike[str]) -> str | None:
+    """Why a file could not be written at ``path`` (its folder missing, not a folder, or not
+    writable: a probe file is created and removed), or None when it can."""
+    path = Path(path)
+    folder = path.parent
+    if path.is_dir():
+        return f"{path} is a folder"
+    if not folder.exists():
+        return f"folder {folder} does not exist"
+    if not folder.is_dir():
+        return f"{folder} is not a folder"
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".probe")
+    except OSError as exc:
+        return f"folder {folder} is not writable ({exc.strerror})"
+    os.close(fd)
+    os.unlink(probe)
+    return None

@@ -390,7 +390,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
             files.append(_write_json(work / "analysis.json", analysis))
             pngs = {p.stem for p in figures.glob("*.png")}
             files.append(render_markdown(work / "report.md", table, label, pngs))
-            files.append(render_html(work / "report.html", table, label, figures))
+            files.append(render_html(work / "report.html", table, label, figures, runs))
             return table
 
         table = steps.run(STEPS[9], report)

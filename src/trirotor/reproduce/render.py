@@ -8,6 +8,8 @@ from pathlib import Path
 
 from trirotor.files import write_text_atomic
 from trirotor.reproduce.claims import Claim
+from trirotor.trajectory import Trajectory
+from trirotor.viz import viewer
 
 __all__ = ["SECTIONS", "claims_markdown", "render_html", "render_markdown"]
 
@@ -120,8 +122,30 @@ section { margin-top: 2em; }
 """
 
 
-def render_html(path: Path, claims: list[Claim], budget: str, figures: Path) -> Path:
-    """report.html: one page, no external resources (figures as base64 PNG data URIs)."""
+def _viewers(runs: dict[str, Trajectory]) -> str:
+    """One interactive viewer per scenario (the libraries are included once, by the page)."""
+    blocks = "".join(
+        f'<h3 id="view-{html.escape(name)}">{html.escape(name)}</h3>'
+        + viewer.view(traj, names=[name]).block(f"viewer-{name}")
+        for name, traj in runs.items()
+    )
+    return (
+        '<section id="viewers"><h2>The flights in 3D</h2><p>Each scenario\'s run (data/*.nc): '
+        "drag to orbit, scroll to zoom, scrub or play; <code>trirotor view data/A.nc "
+        "data/B.nc</code> overlays runs.</p>"
+        f"{blocks}</section>"
+    )
+
+
+def render_html(
+    path: Path,
+    claims: list[Claim],
+    budget: str,
+    figures: Path,
+    runs: dict[str, Trajectory] | None = None,
+) -> Path:
+    """report.html: one page, no external resources (figures as base64 PNG data URIs, the
+    viewers' libraries inlined once), with an interactive viewer of each of ``runs``."""
     esc = html.escape
     rows = "\n".join(
         f'<tr class="claim {_VERDICT_CLASS[c.verdict]}" id="claim-{esc(c.id)}">'
@@ -150,7 +174,8 @@ def render_html(path: Path, claims: list[Claim], budget: str, figures: Path) -> 
         )
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
-<title>trirotor: the paper reproduced</title><style>{_STYLE}</style></head>
+<title>trirotor: the paper reproduced</title><style>{_STYLE}</style>
+{viewer.style() if runs else ""}</head>
 <body><h1>trirotor: the paper reproduced</h1>
 <p>Budget: {esc(budget)}. Every verdict is computed from the numbers in
 analysis.json (beside this page); trajectories are in data/, the movie is movie.mp4.</p>
@@ -161,6 +186,7 @@ analysis.json (beside this page); trajectories are in data/, the movie is movie.
 {rows}
 </tbody></table>
 {"".join(sections)}
+{_viewers(runs) + viewer.scripts() if runs else ""}
 </body></html>
 """
     return write_text_atomic(path, page)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from importlib.util import find_spec
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from matplotlib.figure import Figure
 
 from trirotor.model.airframe import Airframe
 from trirotor.trajectory import Trajectory
+from trirotor.viz.ffmpeg import write_mp4
 
 __all__ = ["STROBE", "animate"]
 
@@ -113,12 +115,7 @@ def animate(
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
     os.close(fd)
     try:
-        use_gif = path.suffix.lower() == ".gif"
-        if not use_gif:
-            try:
-                import imageio_ffmpeg
-            except ImportError:
-                use_gif = True
+        use_gif = path.suffix.lower() == ".gif" or find_spec("imageio_ffmpeg") is None
         if use_gif:
             from PIL import Image
 
@@ -132,19 +129,7 @@ def animate(
                 loop=0,
             )
         else:
-            writer = imageio_ffmpeg.write_frames(
-                tmp,
-                size,
-                fps=fps,
-                codec="libx264",
-                pix_fmt_out="yuv420p",
-                macro_block_size=1,
-                output_params=["-f", "mp4"],
-            )
-            writer.send(None)
-            for frame in frames():
-                writer.send(frame)
-            writer.close()
+            write_mp4(tmp, frames(), size, fps)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
