@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import imageio_ffmpeg
 import numpy as np
 from PIL import Image
@@ -49,3 +52,34 @@ def test_cli_animate(tmp_path):
     assert (tmp_path / "m.gif").exists()
     bad = runner.invoke(app, ["animate", str(tmp_path / "absent.nc")])
     assert bad.exit_code == 2 and "not a trirotor trajectory file" in bad.stderr
+
+
+FORK_WARNING = "os.fork() was called"
+"""JAX's at-fork hook warns with this (a forked multithreaded process may deadlock)."""
+
+
+def test_movie_export_does_not_fork_under_jax(tmp_path):
+    """`trirotor animate` in a process where JAX's at-fork hook is installed: ffmpeg starts
+    without the hook (no warning), while a control Popen with a preexec_fn afterwards does
+    trigger it, so the test would see the warning if the encoder forked."""
+    nc = synthetic(n=11).save(tmp_path / "run.nc")
+    code = (
+        "import os, subprocess, sys, jax\n"
+        "jax.devices()\n"
+        "from jax._src import xla_bridge\n"
+        "assert xla_bridge._at_fork_handler_installed\n"
+        "from trirotor.cli import app\n"
+        "try:\n    app()\nexcept SystemExit as exit:\n    assert exit.code == 0, exit.code\n"
+        "print('CONTROL', file=sys.stderr, flush=True)\n"
+        "subprocess.run(['true'], preexec_fn=os.setpgrp, check=True)\n"
+    )
+    args = ["animate", str(nc), "--out", str(tmp_path / "m.mp4"), "--airframe", "paper"]
+    args += ["--speed", "10"]  # 26 frames
+    run = subprocess.run(
+        [sys.executable, "-W", "always", "-c", code, *args], capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr
+    assert "written" in run.stdout and (tmp_path / "m.mp4").stat().st_size > 0
+    movie, control = run.stderr.split("CONTROL")
+    assert FORK_WARNING not in movie, movie
+    assert FORK_WARNING in control
