@@ -86,7 +86,21 @@ def test_page_is_self_contained_with_the_libraries_once():
     thrust = np.array(first["thrust"]).reshape(-1, 3)
     k = np.asarray(tr.preset("paper").thrust_coefficients)
     np.testing.assert_allclose(thrust[0], k * 1942.0**2, rtol=1e-3)
-    assert np.array(first["tilt"]).max() == pytest.approx(np.degrees(0.1), rel=1e-3)
+    tilt = np.array(first["tilt"])
+    n = viewer.thrust_axis(tr.preset("paper"))
+    assert tilt[0] == pytest.approx(np.degrees(np.arccos(n[2])), rel=1e-3)  # a level body
+
+
+def test_tilt_is_that_of_the_thrust_axis():
+    """A quadrotor's thrust axis is body z; rolled by 0.3 rad it is tilted by 0.3 rad."""
+    quad = tr.preset("quadrotor")
+    np.testing.assert_allclose(viewer.thrust_axis(quad), [0.0, 0.0, 1.0], atol=1e-12)
+    run = synthetic(n=3)
+    x = np.zeros((3, 17))
+    x[:, 6], x[:, 7] = np.cos(0.15), np.sin(0.15)
+    rolled = dataclasses.replace(run, x=x, u=np.zeros((3, 4)))
+    (data,) = view(rolled, airframes=quad).runs
+    np.testing.assert_allclose(data["tilt"], np.degrees(0.3), rtol=1e-4)
 
 
 def test_licences_and_exact_versions_are_vendored():

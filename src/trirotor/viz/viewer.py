@@ -20,7 +20,7 @@ from trirotor.model.airframe import Airframe, resolve_airframe
 from trirotor.trajectory import Trajectory
 from trirotor.viz.animation import STROBE
 
-__all__ = ["MAX_SAMPLES", "Viewer", "decimate", "scripts", "style", "view"]
+__all__ = ["MAX_SAMPLES", "Viewer", "decimate", "scripts", "style", "thrust_axis", "view"]
 
 MAX_SAMPLES = 2500
 """Samples kept per run (plus the two around each jump): a 100 s run keeps one every 40 ms."""
@@ -47,10 +47,20 @@ def _numbers(a: np.ndarray, digits: int = 6) -> list[float]:
     return [float(f"{v:.{digits}g}") for v in np.asarray(a, dtype=float).ravel()]
 
 
-def _rotation_z(e: np.ndarray) -> np.ndarray:
-    """Third row, third column of the body-to-inertial rotation of unit quaternions (T, 4)."""
-    e = e / np.linalg.norm(e, axis=1, keepdims=True)
-    return 1.0 - 2.0 * (e[:, 1] ** 2 + e[:, 2] ** 2)
+def thrust_axis(airframe: Airframe) -> np.ndarray:
+    """The body direction of the total thrust at equal rotor speeds, sum h_i k_i a_i (normalised;
+    body z if the thrusts cancel): vertical at any hover, so its tilt is the hover-relative tilt."""
+    axes = np.asarray(airframe.axes)
+    n = (np.asarray(airframe.handedness) * np.asarray(airframe.thrust_coefficients)) @ axes
+    norm = np.linalg.norm(n)
+    return n / norm if norm > 1e-12 * np.abs(axes).sum() else np.array([0.0, 0.0, 1.0])
+
+
+def _tilt_deg(e: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Angle (deg) from the vertical of the body ``axis`` at unit quaternions ``e`` (T, 4)."""
+    w, x, y, z = (e / np.linalg.norm(e, axis=1, keepdims=True)).T
+    third_row = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], 1)
+    return np.degrees(np.arccos(np.clip(third_row @ axis, -1.0, 1.0)))
 
 
 def _run(traj: Trajectory, airframe: Airframe, name: str, max_samples: int) -> dict[str, Any]:
@@ -69,7 +79,7 @@ def _run(traj: Trajectory, airframe: Airframe, name: str, max_samples: int) -> d
     )]) * STROBE  # fmt: skip
     handedness = np.asarray(airframe.handedness, dtype=float)
     thrust = handedness * np.asarray(airframe.thrust_coefficients) * Omega * np.abs(Omega)
-    tilt = np.degrees(np.arccos(np.clip(_rotation_z(traj.quaternion), -1.0, 1.0)))
+    tilt = _tilt_deg(traj.quaternion, thrust_axis(airframe))
     has_ref = traj.reference.shape[1] == 3
     error = np.linalg.norm(traj.position - traj.reference, axis=1) if has_ref else None
     positions = np.asarray(airframe.positions)

@@ -272,7 +272,7 @@
     const plotSpecs = [
       [runSeries("position error |p - r|", "m", false),
         (r) => [r.error.length ? r.error : r.t.map(() => null)]],
-      [runSeries("tilt of the body z axis", "deg", false), (r) => [r.tilt]],
+      [runSeries("tilt of the thrust axis from vertical", "deg", false), (r) => [r.tilt]],
       [runSeries("rotor speeds", "rad/s", true),
         (r) => Array.from({ length: r.airframe.positions.length / 3 },
           (_, k) => column(r.rotor_speed, r.airframe.positions.length / 3, k))],
