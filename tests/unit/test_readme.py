@@ -1,8 +1,9 @@
-"""The README's commands are the ones CI runs."""
+"""The README's commands are the ones CI runs, and the test command does its own set-up."""
 
 from __future__ import annotations
 
 import re
+import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -14,6 +15,29 @@ def readme_commands() -> list[str]:
 
 def test_ci_runs_exactly_the_readme_test_command():
     run, test = readme_commands()[:2]
-    assert "pytest" in test and "trirotor" in run
+    assert "trirotor" in run and test == "bash tests/run"
     ci_lines = (ROOT / ".ci" / "run").read_text().splitlines()
     assert ci_lines[-1] == test
+
+
+def test_the_test_script_installs_what_the_tests_need():
+    """tests/run: the Debian packages when missing (apt-get update first), the venv, the test
+    extras, ruff, and pytest with the script's arguments passed through."""
+    script = (ROOT / "tests" / "run").read_text()
+    steps = [
+        "command -v chromium",
+        "command -v chromedriver",
+        "apt-get update",
+        "apt-get install -y",
+        "python3 -m venv .venv",
+        ". .venv/bin/activate",
+        'pip install -e ".[test]"',
+        "ruff check .",
+        'python -m pytest "$@"',
+    ]
+    positions = [script.find(step) for step in steps]
+    assert -1 not in positions, [s for s, p in zip(steps, positions, strict=True) if p < 0]
+    assert positions == sorted(positions)
+    for package in ("python3-venv", "chromium", "chromium-driver"):
+        assert f"missing+=({package})" in script
+    subprocess.run(["bash", "-n", str(ROOT / "tests" / "run")], check=True)  # it parses
