@@ -146,7 +146,8 @@ def test_report_markdown_has_the_table_and_every_section(report, analysis):
 
 def test_report_in_a_real_browser(report, analysis):
     """Headless Chromium opens report.html from disk: no console errors, every image loaded,
-    every claim row present. The screenshot is kept in test-artifacts/."""
+    every claim row present, a drawing viewer per trajectory. The screenshot is kept in
+    test-artifacts/."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By
@@ -158,7 +159,8 @@ def test_report_in_a_real_browser(report, analysis):
     )
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1280,2000"):
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1280,2000",
+                "--enable-unsafe-swiftshader"):  # fmt: skip  (the viewers' WebGL, in software)
         options.add_argument(arg)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(service=Service(driver_path), options=options)
@@ -172,6 +174,10 @@ def test_report_in_a_real_browser(report, analysis):
         expected = [n for _, (_, _, names) in SECTIONS.items() for n in names]
         assert [i[0] for i in images] == expected
         assert all(complete and width > 0 for _, complete, width in images), images
+        viewers = driver.execute_script(
+            "return window.trirotorViewers.map(v => [v.state().runs[0].name, v.state().webgl]);"
+        )
+        assert viewers == [[name, True] for name in TRAJECTORIES]
         errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
         assert errors == []
         ARTIFACTS.mkdir(exist_ok=True)
