@@ -7,12 +7,12 @@ import json
 import shutil
 from pathlib import Path
 
-import imageio_ffmpeg
 import matplotlib.image
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from tests.unit.test_animation import decode_mp4
 from trirotor.cli import app
 from trirotor.reproduce.figures import FIGURE_DPI
 from trirotor.reproduce.render import SECTIONS
@@ -129,11 +129,9 @@ def test_budget_independent_verdicts(analysis):
 
 
 def test_movie_decodes(report):
-    reader = imageio_ffmpeg.read_frames(str(report / "movie.mp4"))
-    meta = next(reader)
-    frames = sum(1 for _ in reader)
-    assert meta["size"] == (640, 480)
-    assert frames >= 25  # at least one second at 25 fps
+    frames = decode_mp4(report / "movie.mp4")
+    assert frames.shape[1:] == (480, 640, 3)
+    assert len(frames) >= 25  # at least one second at 25 fps
 
 
 def test_report_markdown_has_the_table_and_every_section(report, analysis):

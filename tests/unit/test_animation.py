@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import imageio_ffmpeg
 import numpy as np
@@ -16,13 +18,22 @@ from trirotor.cli import app
 from trirotor.viz.animation import animate
 
 
+def decode_mp4(path: Path) -> np.ndarray:
+    """The movie's frames (n, height, width, 3), decoded by the wheel's ffmpeg, started like the
+    encoder (no preexec_fn, so no fork under JAX; imageio-ffmpeg's reader forks)."""
+    run = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(path), "-f", "rawvideo", "-pix_fmt", "rgb24",
+         "-"], capture_output=True, check=True,
+    )  # fmt: skip
+    width, height = map(int, re.search(rb"Video: .*?(\d{2,5})x(\d{2,5})", run.stderr).groups())
+    return np.frombuffer(run.stdout, dtype=np.uint8).reshape(-1, height, width, 3)
+
+
 def test_mp4_and_gif_decode(tmp_path):
     traj = synthetic(n=21)  # 10 s
     path = animate(traj, preset("paper"), tmp_path / "movie.mp4", fps=5, speed=5.0, size=(320, 240))
-    reader = imageio_ffmpeg.read_frames(str(path))
-    meta = next(reader)
-    frames = [np.frombuffer(f, dtype=np.uint8) for f in reader]
-    assert meta["size"] == (320, 240)
+    frames = decode_mp4(path)
+    assert frames.shape[1:] == (240, 320, 3)
     assert len(frames) == 11  # 10 s at 5 s per second and 5 frames per second, plus the first
     assert frames[0].std() > 1.0  # not a blank frame
     gif = animate(traj, preset("paper"), tmp_path / "movie.gif", fps=5, speed=10.0, size=(160, 120))

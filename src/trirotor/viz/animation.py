@@ -16,11 +16,20 @@ from trirotor.model.airframe import Airframe
 from trirotor.trajectory import Trajectory
 from trirotor.viz.ffmpeg import write_mp4
 
-__all__ = ["STROBE", "animate"]
+__all__ = ["STROBE", "animate", "blade_angles"]
 
 STROBE = 1.0 / 400.0
 """Blades are drawn turning at this fraction of the rotor speed, so the spin stays visible at
 video frame rates (1942 rad/s would alias)."""
+
+
+def blade_angles(traj: Trajectory) -> np.ndarray:
+    """Each rotor's blade angle (rad) at each saved time, (T, n): the rotor speed integrated by
+    the trapezoidal rule, times STROBE."""
+    Omega = traj.rotor_speeds
+    return np.concatenate([np.zeros((1, traj.n_rotors)), np.cumsum(
+        0.5 * (Omega[1:] + Omega[:-1]) * np.diff(traj.t)[:, None], axis=0
+    )]) * STROBE  # fmt: skip
 
 
 def _rotation(e: np.ndarray) -> np.ndarray:
@@ -99,9 +108,7 @@ def animate(
     n_frames = max(2, int(np.ceil((traj.t_end - traj.t[0]) / speed * fps)) + 1)
     times = np.linspace(traj.t[0], traj.t_end, n_frames)
     index = np.searchsorted(traj.t, times).clip(0, len(traj.t) - 1)
-    angle = np.concatenate([np.zeros((1, traj.n_rotors)), np.cumsum(
-        0.5 * (traj.rotor_speeds[1:] + traj.rotor_speeds[:-1]) * np.diff(traj.t)[:, None], axis=0
-    )]) * STROBE  # fmt: skip
+    angle = blade_angles(traj)
     fig = Figure(figsize=(size[0] / 100, size[1] / 100), dpi=100)
     canvas = FigureCanvasAgg(fig)
 

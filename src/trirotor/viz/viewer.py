@@ -18,7 +18,7 @@ import numpy as np
 from trirotor.files import write_text_atomic
 from trirotor.model.airframe import Airframe, resolve_airframe
 from trirotor.trajectory import Trajectory
-from trirotor.viz.animation import STROBE
+from trirotor.viz.animation import blade_angles
 
 __all__ = ["MAX_SAMPLES", "Viewer", "decimate", "scripts", "style", "thrust_axis", "view"]
 
@@ -28,7 +28,9 @@ MAX_SAMPLES = 2500
 WEB = Path(__file__).with_name("web")
 
 
-def decimate(t: np.ndarray, jump_times: Sequence[float], max_samples: int = MAX_SAMPLES):
+def decimate(
+    t: np.ndarray, jump_times: Sequence[float], max_samples: int = MAX_SAMPLES
+) -> np.ndarray:
     """Indices of ``t`` to keep: about ``max_samples`` evenly strided, the first and the last,
     and for each jump time the first sample at or after it and the one before it, so that the
     scrubber lands on the jump (exactly, when a sample falls on it)."""
@@ -74,9 +76,7 @@ def _run(traj: Trajectory, airframe: Airframe, name: str, max_samples: int) -> d
     jumps = [float(tj) for tj in recorded if traj.t[0] < tj <= traj.t_end]
     keep = decimate(traj.t, jumps, max_samples)
     Omega = traj.rotor_speeds
-    spin = np.concatenate([np.zeros((1, traj.n_rotors)), np.cumsum(
-        0.5 * (Omega[1:] + Omega[:-1]) * np.diff(traj.t)[:, None], axis=0
-    )]) * STROBE  # fmt: skip
+    spin = blade_angles(traj)
     handedness = np.asarray(airframe.handedness, dtype=float)
     thrust = handedness * np.asarray(airframe.thrust_coefficients) * Omega * np.abs(Omega)
     tilt = _tilt_deg(traj.quaternion, thrust_axis(airframe))
