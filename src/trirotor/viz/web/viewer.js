@@ -213,7 +213,8 @@
     for (const s of SIZES) el("option", { value: String(s) }, sizeSel, `vehicle x${s}`);
     const box = bounds(runsData);
     const arm = Math.max(...runsData.map((r) => r.airframe.arm));
-    sizeSel.value = String(SIZES.filter((s) => s <= Math.max(1, box.extent / (40 * arm))).pop());
+    // by default the vehicle is magnified to about 1/15 of the scene
+    sizeSel.value = String(SIZES.filter((s) => s <= Math.max(1, box.extent / (15 * arm))).pop());
 
     const sceneBox = el("div", { class: "trv-scene" }, root);
     const legend = el("div", { class: "trv-legend" }, root);
@@ -280,7 +281,7 @@
     const plots = plotSpecs.map(([opts, pick]) => {
       const u = new V.uPlot({
         ...opts, width: plotWidth(), height: 240, scales: { x: { time: false } },
-        cursor: { drag: { x: false, y: false, setScale: false }, points: { show: false },
+        cursor: { y: false, drag: { x: false, y: false, setScale: false }, points: { show: false },
           bind: { mousedown: noMouse, mouseup: noMouse, dblclick: noMouse, mousemove: noMouse,
             mouseleave: noMouse, mouseenter: noMouse } },
       }, plotData(grid, runsData, pick), el("div", { class: "trv-plot" }, plotsBox));
