@@ -89,8 +89,10 @@ def _moved(a: dict, b: dict) -> list[float]:
 
 def test_viewer_in_a_real_browser(page, browser):
     """From disk (file://): the canvas draws, the scrubber moves the vehicles and the plot
-    cursors, the switch button lands on the switch, play advances time, the follow camera
-    follows, and the console stays free of errors. The screenshot goes to test-artifacts/."""
+    cursors, the switch button lands on the switch, play advances time, a click on a plot moves
+    the time there, the follow camera follows, and the console stays free of errors. The
+    screenshot goes to test-artifacts/."""
+    from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support.ui import Select
@@ -133,6 +135,12 @@ def test_viewer_in_a_real_browser(page, browser):
     paused = _state(driver)
     time.sleep(0.3)
     assert not paused["playing"] and _state(driver)["t"] == paused["t"]
+
+    plot = driver.find_element(By.CSS_SELECTOR, ".trv-plot .u-over")
+    quarter = plot.size["width"] // 4
+    ActionChains(driver).move_to_element_with_offset(plot, quarter, 0).click().perform()
+    clicked = _wait(driver, lambda s: s["t"] != paused["t"])
+    assert clicked["t"] == pytest.approx(3.0, abs=0.05)  # a quarter right of the 0-4 s centre
 
     Select(driver.find_element(By.CSS_SELECTOR, ".trv-follow")).select_by_index(1)
     followed = _wait(driver, lambda s: s["follow"] == 0)

@@ -269,7 +269,9 @@
       });
       return { title, series: s, axes: [{ label: "t (s)" }, { label: unit, size: 60 }] };
     };
-    const noMouse = () => null;
+    const noMouse = () => null; // the cursor follows the scrubber, not the mouse
+    // uPlot swallows a click on the plot after a cursor move it takes for a drag; none here
+    const keepClick = () => {};
     const plotSpecs = [
       [runSeries("position error |p - r|", "m", false),
         (r) => [r.error.length ? r.error : r.t.map(() => null)]],
@@ -281,11 +283,13 @@
     const plots = plotSpecs.map(([opts, pick]) => {
       const u = new V.uPlot({
         ...opts, width: plotWidth(), height: 240, scales: { x: { time: false } },
-        cursor: { y: false, drag: { x: false, y: false, setScale: false }, points: { show: false },
+        cursor: { y: false, drag: { x: false, y: false, setScale: false, click: keepClick },
+          points: { show: false },
           bind: { mousedown: noMouse, mouseup: noMouse, dblclick: noMouse, mousemove: noMouse,
             mouseleave: noMouse, mouseenter: noMouse } },
       }, plotData(grid, runsData, pick), el("div", { class: "trv-plot" }, plotsBox));
-      u.over.addEventListener("click", (e) => seek(u.posToVal(e.offsetX, "x")));
+      u.over.addEventListener("click", (e) =>
+        seek(u.posToVal(e.clientX - u.over.getBoundingClientRect().left, "x")));
       return u;
     });
 
