@@ -7,12 +7,12 @@ import json
 import shutil
 from pathlib import Path
 
-import imageio_ffmpeg
 import matplotlib.image
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from tests.unit.test_animation import decode_mp4
 from trirotor.cli import app
 from trirotor.reproduce.figures import FIGURE_DPI
 from trirotor.reproduce.render import SECTIONS
@@ -129,11 +129,9 @@ def test_budget_independent_verdicts(analysis):
 
 
 def test_movie_decodes(report):
-    reader = imageio_ffmpeg.read_frames(str(report / "movie.mp4"))
-    meta = next(reader)
-    frames = sum(1 for _ in reader)
-    assert meta["size"] == (640, 480)
-    assert frames >= 25  # at least one second at 25 fps
+    frames = decode_mp4(report / "movie.mp4")
+    assert frames.shape[1:] == (480, 640, 3)
+    assert len(frames) >= 25  # at least one second at 25 fps
 
 
 def test_report_markdown_has_the_table_and_every_section(report, analysis):
@@ -146,7 +144,8 @@ def test_report_markdown_has_the_table_and_every_section(report, analysis):
 
 def test_report_in_a_real_browser(report, analysis):
     """Headless Chromium opens report.html from disk: no console errors, every image loaded,
-    every claim row present. The screenshot is kept in test-artifacts/."""
+    every claim row present, a drawing viewer per trajectory. The screenshot is kept in
+    test-artifacts/."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By
@@ -158,7 +157,8 @@ def test_report_in_a_real_browser(report, analysis):
     )
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1280,2000"):
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1280,2000",
+                "--enable-unsafe-swiftshader"):  # fmt: skip  (the viewers' WebGL, in software)
         options.add_argument(arg)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(service=Service(driver_path), options=options)
@@ -172,6 +172,10 @@ def test_report_in_a_real_browser(report, analysis):
         expected = [n for _, (_, _, names) in SECTIONS.items() for n in names]
         assert [i[0] for i in images] == expected
         assert all(complete and width > 0 for _, complete, width in images), images
+        viewers = driver.execute_script(
+            "return window.trirotorViewers.map(v => [v.state().runs[0].name, v.state().webgl]);"
+        )
+        assert viewers == [[name, True] for name in TRAJECTORIES]
         errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
         assert errors == []
         ARTIFACTS.mkdir(exist_ok=True)

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import re
+import subprocess
+import sys
+from pathlib import Path
+
 import imageio_ffmpeg
 import numpy as np
 from PIL import Image
@@ -13,13 +18,22 @@ from trirotor.cli import app
 from trirotor.viz.animation import animate
 
 
+def decode_mp4(path: Path) -> np.ndarray:
+    """The movie's frames (n, height, width, 3), decoded by the wheel's ffmpeg, started like the
+    encoder (no preexec_fn, so no fork under JAX; imageio-ffmpeg's reader forks)."""
+    run = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(path), "-f", "rawvideo", "-pix_fmt", "rgb24",
+         "-"], capture_output=True, check=True,
+    )  # fmt: skip
+    width, height = map(int, re.search(rb"Video: .*?(\d{2,5})x(\d{2,5})", run.stderr).groups())
+    return np.frombuffer(run.stdout, dtype=np.uint8).reshape(-1, height, width, 3)
+
+
 def test_mp4_and_gif_decode(tmp_path):
     traj = synthetic(n=21)  # 10 s
     path = animate(traj, preset("paper"), tmp_path / "movie.mp4", fps=5, speed=5.0, size=(320, 240))
-    reader = imageio_ffmpeg.read_frames(str(path))
-    meta = next(reader)
-    frames = [np.frombuffer(f, dtype=np.uint8) for f in reader]
-    assert meta["size"] == (320, 240)
+    frames = decode_mp4(path)
+    assert frames.shape[1:] == (240, 320, 3)
     assert len(frames) == 11  # 10 s at 5 s per second and 5 frames per second, plus the first
     assert frames[0].std() > 1.0  # not a blank frame
     gif = animate(traj, preset("paper"), tmp_path / "movie.gif", fps=5, speed=10.0, size=(160, 120))
@@ -49,3 +63,34 @@ def test_cli_animate(tmp_path):
     assert (tmp_path / "m.gif").exists()
     bad = runner.invoke(app, ["animate", str(tmp_path / "absent.nc")])
     assert bad.exit_code == 2 and "not a trirotor trajectory file" in bad.stderr
+
+
+FORK_WARNING = "os.fork() was called"
+"""JAX's at-fork hook warns with this (a forked multithreaded process may deadlock)."""
+
+
+def test_movie_export_does_not_fork_under_jax(tmp_path):
+    """`trirotor animate` in a process where JAX's at-fork hook is installed: ffmpeg starts
+    without the hook (no warning), while a control Popen with a preexec_fn afterwards does
+    trigger it, so the test would see the warning if the encoder forked."""
+    nc = synthetic(n=11).save(tmp_path / "run.nc")
+    code = (
+        "import os, subprocess, sys, jax\n"
+        "jax.devices()\n"
+        "from jax._src import xla_bridge\n"
+        "assert xla_bridge._at_fork_handler_installed\n"
+        "from trirotor.cli import app\n"
+        "try:\n    app()\nexcept SystemExit as exit:\n    assert exit.code == 0, exit.code\n"
+        "print('CONTROL', file=sys.stderr, flush=True)\n"
+        "subprocess.run(['true'], preexec_fn=os.setpgrp, check=True)\n"
+    )
+    args = ["animate", str(nc), "--out", str(tmp_path / "m.mp4"), "--airframe", "paper"]
+    args += ["--speed", "10"]  # 26 frames
+    run = subprocess.run(
+        [sys.executable, "-W", "always", "-c", code, *args], capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr
+    assert "written" in run.stdout and (tmp_path / "m.mp4").stat().st_size > 0
+    movie, control = run.stderr.split("CONTROL")
+    assert FORK_WARNING not in movie, movie
+    assert FORK_WARNING in control

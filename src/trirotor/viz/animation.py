@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from importlib.util import find_spec
 from pathlib import Path
 
 import numpy as np
@@ -13,12 +14,22 @@ from matplotlib.figure import Figure
 
 from trirotor.model.airframe import Airframe
 from trirotor.trajectory import Trajectory
+from trirotor.viz.ffmpeg import write_mp4
 
-__all__ = ["STROBE", "animate"]
+__all__ = ["STROBE", "animate", "blade_angles"]
 
 STROBE = 1.0 / 400.0
 """Blades are drawn turning at this fraction of the rotor speed, so the spin stays visible at
 video frame rates (1942 rad/s would alias)."""
+
+
+def blade_angles(traj: Trajectory) -> np.ndarray:
+    """Each rotor's blade angle (rad) at each saved time, (T, n): the rotor speed integrated by
+    the trapezoidal rule, times STROBE."""
+    Omega = traj.rotor_speeds
+    return np.concatenate([np.zeros((1, traj.n_rotors)), np.cumsum(
+        0.5 * (Omega[1:] + Omega[:-1]) * np.diff(traj.t)[:, None], axis=0
+    )]) * STROBE  # fmt: skip
 
 
 def _rotation(e: np.ndarray) -> np.ndarray:
@@ -97,9 +108,7 @@ def animate(
     n_frames = max(2, int(np.ceil((traj.t_end - traj.t[0]) / speed * fps)) + 1)
     times = np.linspace(traj.t[0], traj.t_end, n_frames)
     index = np.searchsorted(traj.t, times).clip(0, len(traj.t) - 1)
-    angle = np.concatenate([np.zeros((1, traj.n_rotors)), np.cumsum(
-        0.5 * (traj.rotor_speeds[1:] + traj.rotor_speeds[:-1]) * np.diff(traj.t)[:, None], axis=0
-    )]) * STROBE  # fmt: skip
+    angle = blade_angles(traj)
     fig = Figure(figsize=(size[0] / 100, size[1] / 100), dpi=100)
     canvas = FigureCanvasAgg(fig)
 
@@ -113,12 +122,7 @@ def animate(
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
     os.close(fd)
     try:
-        use_gif = path.suffix.lower() == ".gif"
-        if not use_gif:
-            try:
-                import imageio_ffmpeg
-            except ImportError:
-                use_gif = True
+        use_gif = path.suffix.lower() == ".gif" or find_spec("imageio_ffmpeg") is None
         if use_gif:
             from PIL import Image
 
@@ -132,19 +136,7 @@ def animate(
                 loop=0,
             )
         else:
-            writer = imageio_ffmpeg.write_frames(
-                tmp,
-                size,
-                fps=fps,
-                codec="libx264",
-                pix_fmt_out="yuv420p",
-                macro_block_size=1,
-                output_params=["-f", "mp4"],
-            )
-            writer.send(None)
-            for frame in frames():
-                writer.send(frame)
-            writer.close()
+            write_mp4(tmp, frames(), size, fps)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
