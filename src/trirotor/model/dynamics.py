@@ -26,7 +26,7 @@ Two state forms (n rotors):
 from __future__ import annotations
 
 import abc
-from typing import Self
+from typing import Any, Self
 
 import equinox as eqx
 import jax
@@ -54,6 +54,7 @@ __all__ = [
     "RotorcraftModel",
     "euler_state_from_quaternion_state",
     "quaternion_state_from_euler_state",
+    "traced_affine",
 ]
 
 
@@ -181,11 +182,11 @@ class RotorcraftModel(eqx.Module):
 
     def f(self, x: Array) -> Array:
         """Drift vector field f(x) (paper Eq. 15 / 22)."""
-        return _affine(self, x)[0]
+        return traced_affine(self, x)[0]
 
     def g(self, x: Array) -> Array:
         """Input matrix g(x), shape (n_states, n_inputs) (paper Eq. 15 / 22)."""
-        return _affine(self, x)[1]
+        return traced_affine(self, x)[1]
 
     @abc.abstractmethod
     def affine(self, x: Array) -> tuple[Array, Array]:
@@ -194,7 +195,7 @@ class RotorcraftModel(eqx.Module):
     def F(self, x: Array, u: Array) -> Array:
         """x_dot = f(x) + g(x) u for motor torques u (N m)."""
         self._check(x, u)
-        f, g = _affine(self, x)
+        f, g = traced_affine(self, x)
         return f + g @ u
 
     def vector_field(self, t: Array, x: Array, u: Array) -> Array:
@@ -228,9 +229,10 @@ class RotorcraftModel(eqx.Module):
 
 
 @eqx.filter_jit
-def _affine(model: RotorcraftModel, x: Array) -> tuple[Array, Array]:
-    """``model.affine(x)`` traced once per model structure: the Lie derivatives and the
-    simulators call f and g many times inside one trace, and each call reuses this one."""
+def traced_affine(model: Any, x: Array) -> tuple[Array, Array]:
+    """``model.affine(x)`` traced once per model structure (any model with ``affine``): the Lie
+    derivatives and the simulators call f and g many times inside one trace, and each call
+    reuses the first trace; outside a trace it is one compiled call, not op-by-op dispatch."""
     return model.affine(x)
 
 

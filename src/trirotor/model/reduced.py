@@ -18,7 +18,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from trirotor.model.dynamics import EulerModel
+from trirotor.model.dynamics import EulerModel, traced_affine
 
 __all__ = ["YawReducedModel"]
 
@@ -81,7 +81,7 @@ class YawReducedModel(eqx.Module):
             raise ValueError(
                 f"x: expected a reduced state of shape ({self.n_states},), got {jnp.shape(x)}"
             )
-        f_full, g_full = self.model.affine(self.full_state(x))
+        f_full, g_full = traced_affine(self.model, self.full_state(x))
         psi_dot = x[10]
         e, v = x[0:3], x[3:6]
         f = jnp.concatenate(
@@ -97,11 +97,11 @@ class YawReducedModel(eqx.Module):
         return f, g
 
     def f(self, x: Array) -> Array:
-        return self.affine(x)[0]
+        return traced_affine(self, x)[0]
 
     def g(self, x: Array) -> Array:
-        return self.affine(x)[1]
+        return traced_affine(self, x)[1]
 
     def F(self, x: Array, u: Array) -> Array:
-        f, g = self.affine(x)
+        f, g = traced_affine(self, x)
         return f + g @ u
