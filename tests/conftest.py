@@ -6,7 +6,10 @@ The random states and inputs the modules share are in tests/helpers.py.
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from collections.abc import Callable
+from pathlib import Path
 
 import diffrax
 import jax
@@ -17,6 +20,28 @@ import pytest
 import trirotor  # noqa: F401  (enables float64)
 
 jax.config.update("jax_enable_x64", True)
+
+_RUN_FOLDER = "TRIROTOR_TEST_RUN_FOLDER"
+
+
+def _run_folder() -> Path:
+    """A folder of this test run, shared by the controller and its xdist workers."""
+    return Path(os.environ[_RUN_FOLDER])
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The run's folder (made by the controller, inherited by the workers it starts), and JAX's
+    persistent compilation cache in it: a computation one worker compiled, the other loads.
+    Empty at the start of each run, so nothing is carried from an earlier run."""
+    if not hasattr(config, "workerinput"):
+        os.environ[_RUN_FOLDER] = tempfile.mkdtemp(prefix="trirotor-tests-")
+    jax.config.update("jax_compilation_cache_dir", str(_run_folder() / "jax"))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if not hasattr(config, "workerinput"):
+        shutil.rmtree(os.environ.pop(_RUN_FOLDER), ignore_errors=True)
 
 
 def smooth_torques(
@@ -86,9 +111,12 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture(scope="session")
-def kernel_folder(tmp_path_factory):
-    """This test session's (this xdist worker's) numba kernel cache: empty at the start."""
-    return tmp_path_factory.mktemp("kernels")
+def kernel_folder():
+    """This test run's numba kernel cache, shared by its xdist workers: empty at the start of
+    the run, so every kernel is generated and compiled from nothing once per run."""
+    folder = _run_folder() / "kernels"
+    folder.mkdir(exist_ok=True)
+    return folder
 
 
 @pytest.fixture(scope="module")

@@ -122,7 +122,10 @@ class Invariants:
             rest = [self.hoist(a) for a in expr.args if not self._invariant(a)]
             head = self._name(expr.func(*fixed)) if fixed else expr.func.identity
             return expr.func(head, *rest)
-        return expr.func(*(self.hoist(a) for a in expr.args))
+        args = [self.hoist(a) for a in expr.args]
+        if isinstance(expr, sp.Max | sp.Min):  # re-evaluating compares every pair of arguments
+            return expr.func(*args, evaluate=False)
+        return expr.func(*args)
 
 
 def _ordered(nodes: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:
