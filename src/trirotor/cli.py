@@ -16,19 +16,27 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from trirotor.model.airframe import Airframe, AirframeError, resolve_airframe
+from trirotor.command import DEBUG_ENV, ReportingGroup, set_debug
+from trirotor.files import check_output_file, check_output_folder
+from trirotor.model.airframe import Airframe, resolve_airframe
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 
 app = typer.Typer(
     help="Nonlinear modeling, analysis and control of underactuated multirotor UAVs.",
     no_args_is_help=True,
     add_completion=False,
+    cls=ReportingGroup,
 )
 
 
 @app.callback()
-def main() -> None:
+def main(
+    debug: Annotated[
+        bool, typer.Option("--debug", help=f"show tracebacks of internal errors (or {DEBUG_ENV}=1)")
+    ] = False,
+) -> None:
     """trirotor: the paper's trirotor UAV and any other multirotor, modeled and analysed."""
+    set_debug(debug)
 
 
 class ReactionOption(StrEnum):
@@ -52,11 +60,7 @@ RotorDragArg = Annotated[
 
 
 def _load(spec: str) -> Airframe:
-    try:
-        return resolve_airframe(spec)
-    except AirframeError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(code=2) from None
+    return resolve_airframe(spec)  # an AirframeError is one line and exit code 2 (command.py)
 
 
 def _airframe_table(af: Airframe) -> Table:
@@ -224,20 +228,17 @@ def simulate(
     ] = None,
 ) -> None:
     """Run a scenario with a progress bar, print a summary and write SCENARIO.nc."""
-    from trirotor.scenarios import ScenarioError, list_scenarios, load_scenario
+    from trirotor.scenarios import load_scenario
 
-    try:
-        sc = load_scenario(scenario)
-        if overrides:
-            sc = sc.with_overrides(dict(_parse_override(o) for o in overrides))
-        start = time.perf_counter()
-        traj = sc.run(progress=True)
-    except (ScenarioError, AirframeError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        typer.echo(f"shipped scenarios: {', '.join(list_scenarios())}", err=True)
-        raise typer.Exit(code=2) from None
+    check_output_folder(out)
+    sc = load_scenario(scenario)
+    if overrides:
+        sc = sc.with_overrides(dict(_parse_override(o) for o in overrides))
+    target = check_output_file(out / f"{sc.name}.nc")
+    start = time.perf_counter()
+    traj = sc.run(progress=True)
     wall = time.perf_counter() - start
-    path = traj.save(out / f"{sc.name}.nc")
+    path = traj.save(target)
     table = Table(title=f"scenario {sc.name!r}")
     table.add_column("quantity")
     table.add_column("value")
@@ -272,11 +273,7 @@ def animate(
     from trirotor.trajectory import Trajectory
     from trirotor.viz.animation import animate as make_movie
 
-    try:
-        traj = Trajectory.load(trajectory)
-    except (OSError, KeyError, ValueError) as exc:
-        typer.echo(f"error: {trajectory}: not a trirotor trajectory file ({exc})", err=True)
-        raise typer.Exit(code=2) from None
+    traj = Trajectory.load(trajectory)
     af = _load(airframe or traj.settings.get("airframe", "paper"))
     path = make_movie(traj, af, out, speed=speed)
     typer.echo(f"written {path}")
@@ -292,6 +289,7 @@ def reproduce(
     """Reproduce the paper: every analysis and scenario, figures, movie and the claims report."""
     from trirotor.reproduce import reproduce as run_reproduction
 
+    check_output_folder(out)
     result = run_reproduction(out, quick=quick, progress=True)
     table = Table(title=f"claims ({len(result.claims)}), {result.seconds:.0f} s")
     table.add_column("paper")
@@ -371,6 +369,7 @@ def bench(
 
     Needs a clone of the repository: the suite is its benchmarks/ folder, not installed.
     """
+    check_output_folder(out)
     checkout = find_checkout()
     if checkout is None:
         typer.echo(NO_CHECKOUT, err=True)

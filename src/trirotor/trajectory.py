@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -14,9 +13,16 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
+from trirotor.errors import InputError
+from trirotor.files import temporary_file
 from trirotor.model.rotation import euler_from_quaternion
 
-__all__ = ["Trajectory", "state_names"]
+__all__ = ["Trajectory", "TrajectoryFileError", "state_names"]
+
+
+class TrajectoryFileError(InputError):
+    """A file is not a trirotor trajectory; the message names the file and what is wrong."""
+
 
 STATE_UNITS = {
     "x": "m", "y": "m", "z": "m", "x_dot": "m/s", "y_dot": "m/s", "z_dot": "m/s",
@@ -56,9 +62,28 @@ class Trajectory:
     settings: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        t = np.asarray(self.t)
+        if t.ndim != 1 or len(t) == 0:
+            raise ValueError(f"Trajectory.t: expected shape (T,) with T >= 1, got {t.shape}")
+        if self.x.ndim != 2 or self.x.shape[1] < 14:
+            raise ValueError(
+                f"Trajectory.x: expected shape (T, 13 + n) with n >= 1 rotors, got {self.x.shape}"
+            )
+        expected = {"x": None, "u": self.x.shape[1] - 13, "output": None, "reference": None}
+        for name, width in expected.items():
+            a = getattr(self, name)
+            if a.ndim != 2 or a.shape[0] != len(t) or (width is not None and a.shape[1] != width):
+                want = f"({len(t)}, {width if width is not None else 'k'})"
+                raise ValueError(f"Trajectory.{name}: expected shape {want}, got {a.shape}")
+        if self.reference.shape[1] not in (0, 3):
+            raise ValueError(
+                f"Trajectory.reference: expected 0 or 3 columns, got {self.reference.shape}"
+            )
         for name in ("t", "x", "u", "output", "reference"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ValueError(f"Trajectory.{name}: contains non-finite values")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("Trajectory.t: times must be strictly increasing (unique samples)")
 
     @property
     def n_rotors(self) -> int:
@@ -132,33 +157,80 @@ class Trajectory:
         return ds
 
     @classmethod
-    def from_xarray(cls, ds: xr.Dataset) -> Trajectory:
-        return cls(
-            t=np.asarray(ds["time"].values, dtype=float),
-            x=np.asarray(ds["x"].values, dtype=float),
-            u=np.asarray(ds["u"].values, dtype=float),
-            output=np.asarray(ds["output"].values, dtype=float),
-            reference=np.asarray(ds["reference"].values, dtype=float),
-            status=str(ds.attrs["status"]),
-            message=str(ds.attrs["message"]),
-            settings=json.loads(ds.attrs["settings"]),
-        )
+    def from_xarray(cls, ds: xr.Dataset, *, source: str = "dataset") -> Trajectory:
+        """The Trajectory of a dataset written by :meth:`to_xarray`; a dataset of another shape
+        raises :class:`TrajectoryFileError` naming ``source`` and what is wrong."""
+        _check_dataset(ds, source)
+        try:
+            return cls(
+                t=np.asarray(ds["time"].values, dtype=float),
+                x=np.asarray(ds["x"].values, dtype=float),
+                u=np.asarray(ds["u"].values, dtype=float),
+                output=np.asarray(ds["output"].values, dtype=float),
+                reference=np.asarray(ds["reference"].values, dtype=float),
+                status=str(ds.attrs["status"]),
+                message=str(ds.attrs["message"]),
+                settings=json.loads(ds.attrs["settings"]),
+            )
+        except (TypeError, ValueError) as exc:
+            raise TrajectoryFileError(f"{source}: not a trirotor trajectory: {exc}") from None
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write NetCDF (h5netcdf) to a temporary file beside ``path``, then rename it."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        os.close(fd)
-        try:
+        with temporary_file(path) as tmp:
             self.to_xarray().to_netcdf(tmp, engine="h5netcdf")
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
         return path
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trajectory:
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            return cls.from_xarray(ds.load())
+        """Read a file written by :meth:`save`; anything else raises :class:`TrajectoryFileError`
+        naming the file and what is wrong (not NetCDF, a missing variable, a wrong shape)."""
+        path = Path(path)
+        if not path.is_file():
+            what = "is a folder" if path.is_dir() else "does not exist"
+            raise TrajectoryFileError(f"trajectory: {path} {what}; expected a NetCDF file")
+        try:
+            ds = xr.open_dataset(path, engine="h5netcdf")
+        except (OSError, ValueError, TypeError) as exc:
+            raise TrajectoryFileError(
+                f"trajectory: {path} is not a NetCDF (HDF5) file ({type(exc).__name__})"
+            ) from None
+        with ds:
+            return cls.from_xarray(ds.load(), source=str(path))
+
+
+_VARIABLES = {"x": ("time", "state"), "u": ("time", "rotor"), "output": ("time", "output"),
+              "reference": ("time", "reference_axis")}  # fmt: skip
+_ATTRIBUTES = ("status", "message", "settings")
+
+
+def _check_dataset(ds: xr.Dataset, source: str) -> None:
+    """The structure of a trajectory dataset: variables, their dimensions and sizes."""
+    where = f"{source}: not a trirotor trajectory"
+    missing = [v for v in (*_VARIABLES, "time") if v not in ds.variables]
+    if missing:
+        raise TrajectoryFileError(f"{where}: missing variable(s) {missing}")
+    for name, dims in _VARIABLES.items():
+        if ds[name].dims != dims:
+            raise TrajectoryFileError(
+                f"{where}: variable {name!r} has dimensions {ds[name].dims}, expected {dims}"
+            )
+    n_states = ds.sizes["state"]
+    if n_states < 14:
+        raise TrajectoryFileError(f"{where}: {n_states} states, expected 13 + n with n >= 1")
+    if ds.sizes["rotor"] != n_states - 13:
+        raise TrajectoryFileError(
+            f"{where}: {ds.sizes['rotor']} rotors for {n_states} states (n_rotors = "
+            f"{n_states - 13}); expected 13 + n states with n rotors"
+        )
+    absent = [a for a in _ATTRIBUTES if a not in ds.attrs]
+    if absent:
+        raise TrajectoryFileError(f"{where}: missing attribute(s) {absent}")
+    try:
+        settings = json.loads(ds.attrs["settings"])
+    except (TypeError, ValueError):
+        settings = None
+    if not isinstance(settings, dict):
+        raise TrajectoryFileError(f"{where}: attribute 'settings' is not a JSON object")

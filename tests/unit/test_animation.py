@@ -48,4 +48,4 @@ def test_cli_animate(tmp_path):
     assert result.exit_code == 0, result.output
     assert (tmp_path / "m.gif").exists()
     bad = runner.invoke(app, ["animate", str(tmp_path / "absent.nc")])
-    assert bad.exit_code == 2 and "not a trirotor trajectory file" in bad.stderr
+    assert bad.exit_code == 2 and "absent.nc does not exist" in bad.stderr

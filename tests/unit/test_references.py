@@ -64,6 +64,6 @@ def test_switch_step_and_minimum_jerk():
             )
     with pytest.raises(ValueError, match="shaping: must be"):
         Switched(a, b, 50.0, shaping="ramp")
-    with pytest.raises(ValueError, match="duration: must be > 0"):
+    with pytest.raises(ValueError, match=r"duration \(s\): must be a finite number in \(0, inf\)"):
         Switched(a, b, 50.0, shaping="minimum_jerk", duration=0.0)
     assert jnp.asarray(smooth(70.0)).shape == (3,)

@@ -27,10 +27,11 @@ from jaxtyping import Array, Float
 
 from trirotor.control.base import Controller, Law, Signals
 from trirotor.control.references import Reference
+from trirotor.errors import InputError, check_number
 from trirotor.model.dynamics import RotorcraftModel
 from trirotor.model.lie import decoupling_terms, relative_degree
 
-__all__ = ["OutputZeroing", "chain_matrices", "output_zeroing"]
+__all__ = ["OutputZeroing", "chain_matrices", "check_gains", "output_zeroing"]
 
 
 def chain_matrices(degrees: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -82,6 +83,30 @@ class OutputZeroing(Controller):
         return A - B @ np.asarray(self.K)
 
 
+def check_gains(
+    weights: Sequence[float] | None, poles: Sequence[float] | None, input_weight: float = 1.0
+) -> None:
+    """The gains' values (their number needs the relative degree, checked at design):
+    weights finite and >= 0, not all 0; poles finite and < 0; input_weight > 0."""
+    check_number(input_weight, "input_weight", low=0.0, low_open=True)
+    if weights is not None and poles is not None:
+        raise InputError("weights, poles: give one of them (LQ weights or poles), not both")
+    for name, values in (("weights", weights), ("poles", poles)):
+        if values is None:
+            continue
+        if isinstance(values, str) or not isinstance(values, Sequence | np.ndarray):
+            raise InputError(f"{name}: expected a list of numbers, got {values!r}")
+        if len(values) == 0:
+            raise InputError(f"{name}: expected at least one number, got []")
+        for i, v in enumerate(values):
+            if name == "weights":
+                check_number(v, f"weights[{i}]", low=0.0, high=1e12)
+            else:
+                check_number(v, f"poles[{i}] (1/s)", low=-1e6, high=0.0, high_open=True)
+    if weights is not None and not any(float(w) > 0 for w in weights):
+        raise InputError(f"weights: at least one weight must be > 0, got {list(weights)}")
+
+
 def output_zeroing(
     model: RotorcraftModel,
     output: eqx.Module,
@@ -100,29 +125,33 @@ def output_zeroing(
         input_weight: LQ weight on v.
         poles: instead of LQ, the real poles of every chain (one per level, all negative).
     """
+    check_gains(weights, poles, input_weight)
     degrees = relative_degree(output, model.f, model.g, t0, jnp.asarray(x0))
     if len(degrees) != model.n_inputs:
-        raise ValueError(
+        raise InputError(
             f"output: {len(degrees)} outputs for {model.n_inputs} inputs; output zeroing needs "
             "as many outputs as inputs"
         )
     A, B = chain_matrices(degrees)
     if poles is not None:
         poles = np.asarray(poles, dtype=float)
-        if np.any(poles >= 0):
-            raise ValueError(f"poles: must all be negative, got {poles.tolist()}")
         K = np.zeros((len(degrees), sum(degrees)))
         start = 0
         for i, r in enumerate(degrees):
             if len(poles) != r:
-                raise ValueError(f"poles: need {r} poles per chain, got {len(poles)}")
+                raise InputError(
+                    f"poles: need {r} poles per chain (the relative degree), got {len(poles)}"
+                )
             K[i, start : start + r] = np.poly(poles)[1:][::-1]
             start += r
     else:
         top = max(degrees)
         w = np.ones(top) if weights is None else np.asarray(weights, dtype=float)
-        if w.shape != (top,) or np.any(w < 0):
-            raise ValueError(f"weights: need {top} non-negative weights, got {w.tolist()}")
+        if w.shape != (top,):
+            raise InputError(
+                f"weights: need {top} weights (one per chain level, the relative degree), "
+                f"got {len(w)}"
+            )
         Q = np.diag(np.concatenate([w[:r] for r in degrees]))
         K, _, _ = control.lqr(A, B, Q, input_weight * np.eye(len(degrees)))
     return OutputZeroing(model=model, output=output, K=jnp.asarray(K), degrees=degrees)

@@ -15,6 +15,8 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from trirotor.errors import InputError, check_number
+
 __all__ = ["Circle", "Reference", "SetPoint", "Spiral", "Switched", "spiral_radius"]
 
 
@@ -117,9 +119,8 @@ class Switched(Reference):
 
     def __init__(self, before, after, time, *, shaping="step", duration=10.0):
         if shaping not in ("step", "minimum_jerk"):
-            raise ValueError(f"shaping: must be 'step' or 'minimum_jerk', got {shaping!r}")
-        if not float(duration) > 0:
-            raise ValueError(f"duration: must be > 0 s, got {duration!r}")
+            raise InputError(f"shaping: must be 'step' or 'minimum_jerk', got {shaping!r}")
+        check_number(duration, "duration (s)", low=0.0, low_open=True)
         self.before, self.after = before, after
         self.time = jnp.asarray(time, dtype=float)
         self.duration = jnp.asarray(duration, dtype=float)

@@ -19,6 +19,7 @@ reference can be shaped (:class:`~trirotor.control.references.Switched`, minimum
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +34,7 @@ from trirotor.control.lqr import LQRDesign, lqr
 from trirotor.control.output_zeroing import OutputZeroing, output_zeroing
 from trirotor.control.outputs import PositionOutput
 from trirotor.control.references import Reference, SetPoint
+from trirotor.errors import check_number
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.reduced import YawReducedModel
 from trirotor.model.rotation import euler_from_quaternion, euler_rate_matrix
@@ -91,6 +93,10 @@ class BrysonLimits:
     rotor_speed_fraction: float = 0.1
     torque_fraction: float = 1.0
     jerk: float = 5.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            check_number(getattr(self, f.name), f"limits.{f.name}", low=0.0, low_open=True)
 
     def Q(self, hover_speed: float, n_rotors: int) -> np.ndarray:
         limits = np.concatenate(

@@ -32,6 +32,7 @@ import numpy as np
 import tomli_w
 from jaxtyping import Array, Float
 
+from trirotor.errors import InputError
 from trirotor.files import write_text_atomic
 
 __all__ = [
@@ -49,7 +50,7 @@ __all__ = [
 ]
 
 
-class AirframeError(ValueError):
+class AirframeError(InputError):
     """An airframe parameter or file is invalid; the message names the field and valid range."""
 
 
@@ -339,6 +340,8 @@ def load_airframe(path: str | os.PathLike[str]) -> Airframe:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise AirframeError(f"{path}: cannot read airframe file: {exc.strerror}") from exc
+    except UnicodeDecodeError:
+        raise AirframeError(f"{path}: not an airframe TOML file (not UTF-8 text)") from None
     return airframe_from_toml(text, source=str(path))
 
 

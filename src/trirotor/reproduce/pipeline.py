@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +22,7 @@ from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.analysis.report import analyze
 from trirotor.analysis.stabilizability import stabilizability
 from trirotor.analysis.zero_dynamics import zero_dynamics, zero_dynamics_map
+from trirotor.files import check_output_folder, replace_folder, temporary_folder
 from trirotor.model.airframe import Airframe, preset
 from trirotor.model.dynamics import EulerModel
 from trirotor.reproduce import claims, evidence, flight_claims
@@ -207,18 +206,11 @@ def reproduce(
     """Reproduce the paper into ``out``: report.html, report.md, analysis.json, figures/ (PNG and
     SVG), data/ (NetCDF trajectories) and movie.mp4. ``quick`` runs a small budget (tests)."""
     budget = QUICK if quick else FULL
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    out = check_output_folder(out)  # before the work, not after it
     start = time.perf_counter()
-    work = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
-    try:
+    with temporary_folder(out) as work:
         table, files = _run(work, budget, progress)
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(work, out)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
+        replace_folder(work, out)
     files = [out / p.relative_to(work) for p in files]
     return Reproduction(out, table, files, time.perf_counter() - start)
 

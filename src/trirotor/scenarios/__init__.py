@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import os
+import re
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -20,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
-from trirotor.control.output_zeroing import output_zeroing
+from trirotor.control.output_zeroing import check_gains, output_zeroing
 from trirotor.control.outputs import PositionOutput
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
 from trirotor.control.relaxed_hover import (
@@ -29,17 +30,19 @@ from trirotor.control.relaxed_hover import (
     relaxed_hover,
     stabilized_output_zeroing,
 )
+from trirotor.errors import InputError, check_number
 from trirotor.model.airframe import resolve_airframe
-from trirotor.model.conventions import Conventions
+from trirotor.model.conventions import REACTIONS, ROTOR_DRAGS, Conventions
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.rotation import quaternion_from_euler
 from trirotor.simulation import simulate
+from trirotor.simulation.runs import options_of
 from trirotor.trajectory import Trajectory
 
 __all__ = ["Scenario", "ScenarioError", "Setup", "list_scenarios", "load_scenario"]
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario file or override is invalid; the message names the key."""
 
 
@@ -63,6 +66,7 @@ _SCHEMA: dict[str, Any] = {
     "solver": {"solver": str, "rtol": float, "atol": float, "dt": float, "max_steps": int},
 }  # fmt: skip
 _REQUIRED = ("name", "airframe", "duration", "reference")
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 
 def _check(data: dict[str, Any], schema: dict[str, Any], where: str) -> None:
@@ -197,14 +201,17 @@ class Scenario:
         reference = self.reference()
         design = None
         if kind == "output_zeroing":
-            controller = output_zeroing(
-                model,
-                PositionOutput(reference),
-                jnp.asarray(x0),
-                weights=c.get("weights"),
-                poles=c.get("poles"),
-                input_weight=c.get("input_weight", 1.0),
-            )
+            try:
+                controller = output_zeroing(
+                    model,
+                    PositionOutput(reference),
+                    jnp.asarray(x0),
+                    weights=c.get("weights"),
+                    poles=c.get("poles"),
+                    input_weight=c.get("input_weight", 1.0),
+                )
+            except InputError as exc:
+                raise ScenarioError(f"controller.{exc}") from None
         elif kind in ("relaxed_hover", "stabilized_output_zeroing"):
             make = relaxed_hover if kind == "relaxed_hover" else stabilized_output_zeroing
             design = make(
@@ -230,21 +237,17 @@ class Scenario:
         setup = setup or self.setup()
         model, controller, x0 = setup.model, setup.controller, setup.x0
         d = self.data
-        options = dict(d.get("solver", {}))
-        try:
-            return simulate(
-                model,
-                controller,
-                x0,
-                (0.0, float(d["duration"])),
-                saveat=int(d.get("saveat", 1001)),
-                progress=progress,
-                backend=backend,
-                settings={"scenario": self.name, "source": self.source},
-                **options,
-            )
-        except ValueError as exc:
-            raise ScenarioError(f"solver: {exc}") from None
+        return simulate(
+            model,
+            controller,
+            x0,
+            (0.0, float(d["duration"])),
+            saveat=int(d.get("saveat", 1001)),
+            progress=progress,
+            backend=backend,
+            settings={"scenario": self.name, "source": self.source},
+            **dict(d.get("solver", {})),
+        )
 
 
 def _validated(data: dict[str, Any], source: str) -> Scenario:
@@ -252,9 +255,77 @@ def _validated(data: dict[str, Any], source: str) -> Scenario:
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
         raise ScenarioError(f"{source}: missing key(s) {missing}")
-    if not float(data["duration"]) > 0:
-        raise ScenarioError(f"duration: must be > 0 s, got {data['duration']!r}")
+    try:
+        _check_values(data)
+    except ScenarioError:
+        raise
+    except InputError as exc:
+        raise ScenarioError(f"{exc}") from None
     return Scenario(data=data, source=source)
+
+
+_CHOICES = {
+    ("reaction",): REACTIONS, ("rotor_drag",): ROTOR_DRAGS,
+    ("reference", "kind"): ("setpoint", "spiral", "circle"),
+    ("reference", "switch", "shaping"): ("step", "minimum_jerk"),
+    ("controller", "kind"): ("output_zeroing", "relaxed_hover", "stabilized_output_zeroing"),
+}  # fmt: skip
+_INF = float("inf")
+_NUMBERS = {
+    ("duration",): (0.0, 1e9, True), ("saveat",): (2, 1e7, False),
+    ("reference", "radius"): (0.0, 1e6, False), ("reference", "frequency"): (-1e3, 1e3, False),
+    ("reference", "rho"): (-1e6, 1e6, False), ("reference", "delta"): (-1e9, 1e9, False),
+    ("reference", "switch", "time"): (-1e9, 1e9, False),
+    ("reference", "switch", "duration"): (0.0, 1e9, True),
+    ("controller", "max_error"): (0.0, 1e6, True),
+}  # fmt: skip
+"""Valid ranges of the scenario's own numbers: (low, high, low end open)."""
+_VECTORS = (("reference", "center"), ("reference", "switch", "center"), ("initial", "position"),
+            ("initial", "velocity"), ("initial", "tilt_deg"))  # fmt: skip
+
+
+def _get(data: dict[str, Any], keys: tuple[str, ...]) -> Any:
+    for k in keys:
+        if not isinstance(data, dict) or k not in data:
+            return None
+        data = data[k]
+    return data
+
+
+def _check_values(data: dict[str, Any]) -> None:
+    """Every value in its range before any work: names, choices, numbers, vectors, the airframe,
+    the controller's gains and limits, the solver options (each by its own library check)."""
+    if not _NAME.fullmatch(data["name"]):
+        raise ScenarioError(
+            f"name: must be letters, digits, '.', '_' or '-' (it names the output file), got "
+            f"{data['name']!r}"
+        )
+    for keys, choices in _CHOICES.items():
+        value = _get(data, keys)
+        if value is not None and value not in choices:
+            raise ScenarioError(f"{'.'.join(keys)}: must be one of {list(choices)}, got {value!r}")
+    for keys, (low, high, low_open) in _NUMBERS.items():
+        value = _get(data, keys)
+        if value is not None:
+            check_number(
+                value, ".".join(keys), low=low, high=high, low_open=low_open,
+                integer=keys == ("saveat",),
+            )  # fmt: skip
+    for keys in _VECTORS:
+        value = _get(data, keys)
+        if value is not None:
+            _vector(value, ".".join(keys))
+    resolve_airframe(data["airframe"])
+    c = data.get("controller", {})
+    try:
+        check_gains(c.get("weights"), c.get("poles"), c.get("input_weight", 1.0))
+        BrysonLimits(**c.get("limits", {}))
+    except InputError as exc:
+        raise ScenarioError(f"controller.{exc}") from None
+    try:
+        options_of(data.get("solver", {}))
+    except InputError as exc:
+        raise ScenarioError(f"solver.{exc}") from None
 
 
 def _shipped() -> dict[str, Path]:
@@ -275,8 +346,14 @@ def load_scenario(spec: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(
             f"scenario {str(spec)!r}: neither a shipped scenario ({sorted(shipped)}) nor a file"
         )
+    if path.is_dir():
+        raise ScenarioError(f"scenario {str(spec)!r}: is a folder; give a scenario TOML file")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a scenario TOML file (not UTF-8 text)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
     return _validated(data, str(path))

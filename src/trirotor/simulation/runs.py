@@ -14,6 +14,9 @@ cleanly, and says why, when
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -22,6 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from trirotor.errors import InputError, check_number
 from trirotor.model.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
 from trirotor.trajectory import Trajectory
 
@@ -30,6 +34,7 @@ __all__ = [
     "EVENTS",
     "SOLVERS",
     "STATUSES",
+    "LongRunWarning",
     "Runs",
     "SimulationOptions",
     "message",
@@ -42,6 +47,20 @@ EVENTS = ("alpha_singular", "non_finite", "divergence")
 STATUSES = ("completed", *EVENTS, "max_steps")
 """Trajectory.status, by the numba kernels' status code."""
 BACKENDS = ("jax", "numba")
+EULER_THETA = 7
+"""theta's index in the Euler state [xi, xi_dot, phi, theta, psi, ...]."""
+EULER_COS_MIN = 1e-3
+"""An Euler initial state needs |cos(theta)| >= this (theta 0.06 deg away from +-90 deg)."""
+LONG_RUN_SECONDS = 1e4
+"""Adaptive runs longer than this (simulated seconds) warn before they start."""
+LONG_RUN_STEPS = 1e7
+"""Fixed-step runs of more steps than this warn before they start."""
+
+
+class LongRunWarning(UserWarning):
+    """A run that will take long: the message estimates its cost."""
+
+
 SOLVERS = ("tsit5", "dopri5", "dopri8", "rk4")
 
 
@@ -64,14 +83,31 @@ class SimulationOptions:
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
-            raise ValueError(f"solver: must be one of {sorted(SOLVERS)}, got {self.solver!r}")
+            raise InputError(f"solver: must be one of {sorted(SOLVERS)}, got {self.solver!r}")
         if self.solver == "rk4" and self.dt is None:
-            raise ValueError("dt: the fixed-step 'rk4' solver needs a step dt > 0 (s)")
-        if self.dt is not None and not self.dt > 0:
-            raise ValueError(f"dt: must be > 0 s, got {self.dt!r}")
-        for name in ("rtol", "atol", "rotor_margin", "max_position", "max_body_rate"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
+            raise InputError("dt: the fixed-step 'rk4' solver needs a step dt > 0 (s)")
+        if self.dt is not None:
+            check_number(self.dt, "dt (s)", low=0.0, low_open=True)
+        for name, (low, high, low_open, high_open) in _RANGES.items():
+            check_number(
+                getattr(self, name), name, low=low, high=high, low_open=low_open,
+                high_open=high_open, integer=name == "max_steps",
+            )  # fmt: skip
+        if not isinstance(self.progress, bool):
+            raise InputError(f"progress: must be true or false, got {self.progress!r}")
+
+
+_RANGES = {
+    "rtol": (0.0, 0.1, True, False),
+    "atol": (0.0, 1.0, True, False),
+    "max_steps": (1, 1e9, False, False),
+    "rotor_margin": (0.0, 1.0, True, True),
+    "alpha_rcond": (0.0, 1.0, False, True),
+    "max_position": (0.0, math.inf, True, True),
+    "max_body_rate": (0.0, math.inf, True, True),
+    "max_rotor_factor": (1.0, math.inf, True, True),
+}
+"""Valid ranges of the numeric options: (low, high, low end open, high end open)."""
 
 
 @dataclass(frozen=True)
@@ -101,28 +137,107 @@ def prepare(
     options: dict[str, Any],
 ) -> tuple[SimulationOptions, QuaternionModel, np.ndarray, float, float, np.ndarray]:
     """Validated (options, plant, x0 in quaternion form, t0, t1, ts)."""
-    opts = SimulationOptions(**options)
-    x0 = np.asarray(x0, dtype=float)
+    opts = options_of(options)
+    x0 = _array(x0, "x0")
     if isinstance(model, EulerModel):
+        _check_shape(x0, model.n_states)
+        _check_euler(x0)
         plant = model.quaternion()
         x0 = np.asarray(jax.vmap(quaternion_state_from_euler_state)(jnp.atleast_2d(x0))).reshape(
             (*x0.shape[:-1], x0.shape[-1] + 1)
         )
     else:
         plant = model
-    if x0.shape[-1] != plant.n_states or x0.ndim not in (1, 2):
-        raise ValueError(
-            f"x0: expected shape ({plant.n_states},) or (N, {plant.n_states}), got {x0.shape}"
-        )
+    _check_shape(x0, plant.n_states)
     if not np.all(np.isfinite(x0)):
-        raise ValueError("x0: must be finite")
-    t0, t1 = (float(t) for t in t_span)
+        raise InputError("x0: must be finite")
+    norms = np.linalg.norm(np.atleast_2d(x0)[:, 6:10], axis=1)
+    if np.any(norms < 1e-6):
+        raise InputError(
+            f"x0: the quaternion x0[6:10] must have norm > 1e-6 (about 1), got {norms.min():.3g}"
+        )
+    if len(t_span) != 2:
+        raise InputError(f"t_span: expected (t0, t1), got {t_span!r}")
+    t0 = check_number(t_span[0], "t_span[0] (s)")
+    t1 = check_number(t_span[1], "t_span[1] (s)")
     if not t1 > t0:
-        raise ValueError(f"t_span: need t1 > t0, got {t_span}")
-    ts = np.linspace(t0, t1, saveat) if np.isscalar(saveat) else np.asarray(saveat, dtype=float)
-    if ts.ndim != 1 or ts[0] < t0 or ts[-1] > t1 or np.any(np.diff(ts) <= 0):
-        raise ValueError("saveat: times must be increasing and inside t_span")
+        raise InputError(f"t_span: need t1 > t0, got {tuple(t_span)}")
+    ts = _save_times(saveat, t0, t1)
+    _check_cost(opts, t0, t1)
     return opts, plant, x0, t0, t1, ts
+
+
+def options_of(options: dict[str, Any]) -> SimulationOptions:
+    """Validated options; an unknown name is an :class:`InputError` listing the valid ones."""
+    valid = [f.name for f in dataclasses.fields(SimulationOptions)]
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise InputError(f"options: unknown {unknown}; valid options are {valid}")
+    return SimulationOptions(**options)
+
+
+def _array(value: Any, field: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{field}: expected an array of numbers, got {value!r}") from None
+
+
+def _check_shape(x0: np.ndarray, n: int) -> None:
+    if x0.ndim not in (1, 2) or x0.shape[-1] != n:
+        raise InputError(f"x0: expected shape ({n},) or (N, {n}), got {x0.shape}")
+
+
+def _check_euler(x0: np.ndarray) -> None:
+    """An Euler state must keep away from the ZYX singularity theta = +-90 deg (gimbal lock)."""
+    theta = np.atleast_2d(x0)[:, EULER_THETA]
+    if np.any(np.abs(np.cos(theta)) < EULER_COS_MIN):
+        raise InputError(
+            f"x0: theta = x0[{EULER_THETA}] is within 0.06 deg of +-90 deg, the singularity of "
+            "ZYX Euler angles (gimbal lock: the Euler rates are undefined there); give the state "
+            "in quaternion form (QuaternionModel) instead"
+        )
+
+
+def _save_times(saveat: Any, t0: float, t1: float) -> np.ndarray:
+    if np.isscalar(saveat):
+        n = check_number(saveat, "saveat (number of save times)", low=2, high=1e7, integer=True)
+        return np.linspace(t0, t1, n)
+    ts = _array(saveat, "saveat")
+    if ts.ndim != 1 or len(ts) == 0 or not np.all(np.isfinite(ts)):
+        raise InputError("saveat: expected a non-empty 1-D array of finite times")
+    if ts[0] < t0 or ts[-1] > t1 or np.any(np.diff(ts) <= 0):
+        raise InputError(
+            f"saveat: times must be strictly increasing and inside t_span = [{t0:g}, {t1:g}] s"
+        )
+    return ts
+
+
+def _check_cost(opts: SimulationOptions, t0: float, t1: float) -> None:
+    """Refuse a fixed-step run longer than its step limit; warn before a long one starts."""
+    if opts.dt is not None:
+        steps = (t1 - t0) / opts.dt
+        if steps > opts.max_steps:
+            raise InputError(
+                f"dt: {opts.dt:g} s over {t1 - t0:g} s takes {steps:.3g} steps, more than "
+                f"max_steps = {opts.max_steps}; raise max_steps or dt, or shorten the run"
+            )
+        if steps > LONG_RUN_STEPS:
+            warnings.warn(
+                f"long run: {steps:.3g} fixed steps of {opts.dt:g} s over {t1 - t0:g} s "
+                f"(about {steps * 2e-6:.3g} s on the numba backend, "
+                f"{steps * 2e-5:.3g} s on jax)",
+                LongRunWarning,
+                stacklevel=4,
+            )
+    elif t1 - t0 > LONG_RUN_SECONDS:
+        warnings.warn(
+            f"long run: {t1 - t0:.3g} s of simulated time with adaptive steps; at the typical "
+            f"1e-3 to 1e-2 s per step that is 1e5 to 1e6 steps per 1000 s (max_steps = "
+            f"{opts.max_steps}; the run ends with status max_steps if it needs more)",
+            LongRunWarning,
+            stacklevel=4,
+        )
 
 
 def rotor_limits(x0: np.ndarray, opts: SimulationOptions) -> tuple[float, float]:
@@ -174,6 +289,10 @@ def trajectory(
     """A raw run (its finite samples) as a Trajectory, with the message of its status."""
     if len(t) == 0:
         raise ValueError("run: no finite state was saved")
+    # Both backends save the requested times and, to keep the state at an event, the end time
+    # (diffrax SaveAt(ts, t1=True)); a run that reaches t1 = ts[-1] saves t1 twice. Keep one.
+    keep = np.append(np.diff(t) > 0, True)
+    t, x, u, y, r = t[keep], x[keep], u[keep], y[keep], r[keep]
     return Trajectory(
         t=t, x=x, u=u, output=y, reference=r, status=status,
         message=message(status, float(t[-1]), x[-1], floor), settings=settings,

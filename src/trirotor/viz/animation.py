@@ -4,19 +4,22 @@ the moving target in 3D, with a time stamp. It reads a Trajectory; it never inte
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from trirotor.errors import InputError, check_number
+from trirotor.files import check_output_file, temporary_file
 from trirotor.model.airframe import Airframe
 from trirotor.trajectory import Trajectory
 
 __all__ = ["STROBE", "animate"]
 
 STROBE = 1.0 / 400.0
+MAX_FRAMES = 100_000
+"""The most frames a movie may have (an hour at 25 fps is 90 000)."""
 """Blades are drawn turning at this fraction of the rotor speed, so the spin stays visible at
 video frame rates (1942 rad/s would alias)."""
 
@@ -90,10 +93,21 @@ def animate(
     The file is written to a temporary name and renamed, so an interrupted run leaves no file.
     """
     if traj.n_rotors != airframe.n_rotors:
-        raise ValueError(
-            f"airframe: {airframe.n_rotors} rotors, the trajectory has {traj.n_rotors}"
+        raise InputError(
+            f"airframe: {airframe.name!r} has {airframe.n_rotors} rotors, the trajectory "
+            f"{traj.n_rotors}; give an airframe with {traj.n_rotors} rotors"
         )
-    path = Path(path)
+    speed = check_number(speed, "speed", low=0.0, low_open=True)
+    fps = check_number(fps, "fps", low=1, high=240, integer=True)
+    path = check_output_file(path)
+    if path.suffix.lower() not in (".mp4", ".gif"):
+        raise InputError(f"out: {path}: the movie must end in .mp4 or .gif")
+    span = traj.t_end - traj.t[0]
+    if span / speed * fps > MAX_FRAMES:
+        raise InputError(
+            f"speed: {speed:g} makes {span / speed * fps:.3g} frames of a {span:g} s run; the "
+            f"limit is {MAX_FRAMES} frames, so speed must be >= {span * fps / MAX_FRAMES:.3g}"
+        )
     n_frames = max(2, int(np.ceil((traj.t_end - traj.t[0]) / speed * fps)) + 1)
     times = np.linspace(traj.t[0], traj.t_end, n_frames)
     index = np.searchsorted(traj.t, times).clip(0, len(traj.t) - 1)
@@ -109,10 +123,7 @@ def animate(
             canvas.draw()
             yield np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
+    with temporary_file(path) as tmp:
         use_gif = path.suffix.lower() == ".gif"
         if not use_gif:
             try:
@@ -133,7 +144,7 @@ def animate(
             )
         else:
             writer = imageio_ffmpeg.write_frames(
-                tmp,
+                str(tmp),
                 size,
                 fps=fps,
                 codec="libx264",
@@ -145,8 +156,4 @@ def animate(
             for frame in frames():
                 writer.send(frame)
             writer.close()
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
