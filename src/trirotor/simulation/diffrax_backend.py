@@ -147,13 +147,16 @@ def _solve_ensemble(dynamic: _Run, static: _Run, x0s, t0, t1, ts, steps):
 def _trajectories(results, runs: Runs) -> list[Trajectory]:
     out = []
     results = [np.asarray(r) for r in results]
-    for (times, ys, u, h, r, valid, mask, max_steps), floor in zip(
-        zip(*results, strict=True), runs.floors, strict=True
-    ):
+    for i, (times, ys, u, h, r, valid, mask, max_steps) in enumerate(zip(*results, strict=True)):
         n = int(valid.sum())
         fired = [name for name, m in zip(EVENTS, mask, strict=True) if m]
         status = fired[0] if fired else ("max_steps" if max_steps else "completed")
-        out.append(trajectory(times[:n], ys[:n], u[:n], h[:n], r[:n], status, floor, runs.record))
+        out.append(
+            trajectory(
+                times[:n], ys[:n], u[:n], h[:n], r[:n], status, runs.floors[i], runs.record,
+                runs.plants[i], runs.controllers[i],
+            )
+        )  # fmt: skip
     return out
 
 

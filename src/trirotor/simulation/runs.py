@@ -256,8 +256,11 @@ def record(opts: SimulationOptions, plant, t0, t1, jumps, settings) -> dict[str,
     }  # fmt: skip
 
 
-def message(status: str, t_end: float, x_end: np.ndarray, floor: float) -> str:
-    """The Trajectory.message of a run that ended with ``status``."""
+def message(
+    status: str, t_end: float, x_end: np.ndarray, floor: float, cause: str | None = None
+) -> str:
+    """The Trajectory.message of a run that ended with ``status`` (``cause``: the first
+    non-finite quantity, :func:`non_finite_cause`)."""
     if status == "alpha_singular":
         Omega = np.abs(x_end[13:])
         i = int(np.argmin(Omega))
@@ -268,12 +271,32 @@ def message(status: str, t_end: float, x_end: np.ndarray, floor: float) -> str:
             )
         return f"the decoupling matrix alpha lost rank at t = {t_end:.4f} s"
     if status == "non_finite":
-        return f"the state became non-finite after t = {t_end:.4f} s"
+        if cause is not None:
+            return f"non-finite {cause} just after t = {t_end:.4f} s; the run stopped there"
+        return f"the state became non-finite in the step after t = {t_end:.4f} s"
     if status == "divergence":
         return f"the state diverged (position, body rate or rotor speed limit) at t = {t_end:.4f} s"
     if status == "max_steps":
         return f"the solver reached its step limit at t = {t_end:.4f} s"
     return f"completed at t = {t_end:.4f} s"
+
+
+def non_finite_cause(
+    plant: QuaternionModel, controller: Any, t: float, x: np.ndarray
+) -> str | None:
+    """The first non-finite quantity of the closed loop at x, at t or just after it (a law may
+    jump there): a motor torque, else a state derivative; None when all are finite."""
+    for s in (t, float(np.nextafter(t, math.inf))):
+        ts, xs = jnp.asarray(s), jnp.asarray(x)
+        u = np.zeros(plant.n_inputs) if controller is None else np.asarray(controller(ts, xs))
+        if not np.all(np.isfinite(u)):
+            i = int(np.argmin(np.isfinite(u)))
+            return f"motor torque {plant.input_names[i]} = {u[i]}"
+        dx = np.asarray(plant.F(xs, jnp.asarray(u)))
+        if not np.all(np.isfinite(dx)):
+            i = int(np.argmin(np.isfinite(dx)))
+            return f"d/dt {plant.state_names[i]} = {dx[i]}"
+    return None
 
 
 def trajectory(
@@ -285,15 +308,25 @@ def trajectory(
     status: str,
     floor: float,
     settings: dict[str, Any],
+    plant: QuaternionModel,
+    controller: Any,
 ) -> Trajectory:
-    """A raw run (its finite samples) as a Trajectory, with the message of its status."""
+    """A raw run (its finite samples) as a Trajectory, with the message of its status.
+
+    A run that hit its step limit because the closed loop is not finite where it stopped (an
+    adaptive solver rejects such steps until the limit) is ``non_finite``, as is one whose state
+    became non-finite; the message names the first non-finite quantity."""
     if len(t) == 0:
         raise ValueError("run: no finite state was saved")
     # Both backends save the requested times and, to keep the state at an event, the end time
     # (diffrax SaveAt(ts, t1=True)); a run that reaches t1 = ts[-1] saves t1 twice. Keep one.
     keep = np.append(np.diff(t) > 0, True)
     t, x, u, y, r = t[keep], x[keep], u[keep], y[keep], r[keep]
+    cause = None
+    if status in ("non_finite", "max_steps"):
+        cause = non_finite_cause(plant, controller, float(t[-1]), x[-1])
+        status = "non_finite" if cause is not None else status
     return Trajectory(
         t=t, x=x, u=u, output=y, reference=r, status=status,
-        message=message(status, float(t[-1]), x[-1], floor), settings=settings,
+        message=message(status, float(t[-1]), x[-1], floor, cause), settings=settings,
     )  # fmt: skip

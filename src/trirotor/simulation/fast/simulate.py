@@ -152,7 +152,8 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
             trajectory(
                 out["t"][i, :n].copy(), out["x"][i, :n].copy(), out["u"][i, :n].copy(),
                 out["y"][i, :n, : lowered[i].n_outputs].copy(), r.copy(),
-                STATUSES[int(out["status"][i])], runs.floors[i], settings,
+                STATUSES[int(out["status"][i])], runs.floors[i], settings, runs.plants[i],
+                runs.controllers[i],
             )
         )  # fmt: skip
     return trajectories
