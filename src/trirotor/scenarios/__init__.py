@@ -89,7 +89,10 @@ def _check(data: dict[str, Any], schema: dict[str, Any], where: str) -> None:
 
 
 def _vector(value: Any, key: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{key}: expected 3 finite numbers, got {value!r}") from None
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ScenarioError(f"{key}: expected 3 finite numbers, got {value!r}")
     return arr
