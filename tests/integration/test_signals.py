@@ -1,0 +1,128 @@
+"""Signals and run statuses, with real processes and real integrations: SIGINT and SIGTERM end
+the command within a second at any stage, leaving no temporary file or folder and the previous
+result intact; a run whose law or vector field turns non-finite ends ``non_finite`` and says
+what and when (both rows of the bad-input catalogue, tests/bad_input.py)."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tests.bad_input import case
+from trirotor import QuaternionModel, preset
+from trirotor.analysis import find_relative_equilibrium
+from trirotor.simulation import simulate
+
+ROOT = Path(__file__).resolve().parents[2]
+LATENCY = 1.0
+"""Seconds from the signal to the process's exit."""
+
+
+def _start(args: list[str], cwd: Path) -> tuple[subprocess.Popen, list[str]]:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), str(ROOT)])}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "trirotor", *args], cwd=cwd, env=env, text=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    seen: list[str] = []
+
+    def read() -> None:
+        for ch in iter(lambda: proc.stderr.read(1), ""):
+            seen.append(ch)
+
+    threading.Thread(target=read, daemon=True).start()
+    return proc, seen
+
+
+def _interrupt(proc: subprocess.Popen, seen: list[str], sig: int, when: float | str) -> float:
+    """Send ``sig`` once ``when`` seconds passed or the text ``when`` appeared on stderr; the
+    seconds until the process exited."""
+    start = time.monotonic()
+    while (
+        (time.monotonic() - start < when) if isinstance(when, float) else when not in "".join(seen)
+    ):
+        assert proc.poll() is None, f"ended before the signal: {''.join(seen)[-400:]}"
+        assert time.monotonic() - start < 400, "the stage to interrupt never came"
+        time.sleep(0.01)
+    sent = time.monotonic()
+    proc.send_signal(sig)
+    proc.wait(timeout=30)
+    return time.monotonic() - sent
+
+
+# fmt: off
+SIGNALS = [
+    case("signals", "sigint-while-compiling", ["simulate", "h1-setpoint", "--set", "duration=1000", "--out", "out"], signal.SIGINT, 6.0, marks=[pytest.mark.slow]),
+    case("signals", "sigterm-while-integrating", ["simulate", "h1-setpoint", "--set", "duration=1000", "--out", "out"], signal.SIGTERM, "%|", marks=[pytest.mark.slow]),
+    case("signals", "sigint-while-reproducing", ["reproduce", "--quick", "--out", "out"], signal.SIGINT, 20.0, marks=[pytest.mark.slow]),
+]
+# fmt: on
+
+
+@pytest.mark.parametrize(("args", "sig", "when"), SIGNALS)
+def test_signal_ends_the_command_within_a_second(tmp_path, args, sig, when):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "earlier.txt").write_text("the previous result\n")
+    proc, seen = _start(args, tmp_path)
+    latency = _interrupt(proc, seen, sig, when)
+    print(f"{signal.Signals(sig).name} at {when!r}: exit after {latency:.3f} s")
+    assert proc.returncode == 128 + sig, "".join(seen)[-400:]
+    assert latency < LATENCY
+    assert f"interrupted ({signal.Signals(sig).name})" in "".join(seen)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temporary sibling
+    assert sorted(p.name for p in out.iterdir()) == ["earlier.txt"]
+
+
+class _NaNAfter:
+    """A controller whose torques turn non-finite after 0.05 s."""
+
+    def __init__(self, u, bad):
+        self.u, self.bad = jnp.asarray(u), bad
+
+    def __call__(self, t, x):
+        return jnp.where(t > 0.05, self.bad, 1.0) * self.u
+
+
+@pytest.fixture(scope="module")
+def paper():
+    model = QuaternionModel(preset("paper"))
+    hover = np.asarray(find_relative_equilibrium(model).quaternion_state)
+    return model, hover, np.full(3, float(model.airframe.rotor_drags[0]) * 1942.17)
+
+
+# fmt: off
+STATUSES = [
+    case("statuses", "nan-torque-adaptive", math.nan, {}, "non_finite", r"non-finite motor torque tau_1 = nan just after t = 0\.0500 s"),
+    case("statuses", "inf-torque-adaptive", math.inf, {}, "non_finite", r"non-finite (motor torque tau_1 = inf|d/dt .* = -?(inf|nan)) just after t = 0\.0500 s"),
+    case("statuses", "nan-torque-fixed-step", math.nan, {"solver": "rk4", "dt": 1e-3}, "non_finite", r"non-finite motor torque tau_1 = nan just after t = 0\.05\d* s"),
+    case("statuses", "finite-step-limit-stays-max-steps", 1.0, {"max_steps": 5}, "max_steps", r"the solver reached its step limit at t = "),
+]
+# fmt: on
+
+
+@pytest.mark.parametrize(("bad", "options", "status", "match"), STATUSES)
+def test_non_finite_closed_loop_has_its_own_status(paper, bad, options, status, match):
+    model, hover, u = paper
+    traj = simulate(
+        model,
+        _NaNAfter(u, bad),
+        hover,
+        (0.0, 1.0),
+        max_steps=options.pop("max_steps", 2000),
+        **options,
+    )
+    assert traj.status == status, traj.message
+    assert re.search(match, traj.message), traj.message
+    assert np.all(np.isfinite(traj.x)) and np.all(np.diff(traj.t) > 0)
