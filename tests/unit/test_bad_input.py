@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from trirotor.control.output_zeroing import check_gains
 from trirotor.control.references import SetPoint, Switched
 from trirotor.control.relaxed_hover import BrysonLimits
 from trirotor.errors import InputError
+from trirotor.files import replace_folder, temporary_folder, write_text_atomic
 from trirotor.model.airframe import (
     AirframeError,
     DegenerateAirframeWarning,
@@ -512,3 +514,69 @@ def test_saved_file_round_trips_and_follows_the_umask(tmp_path):
     assert (path.stat().st_mode & 0o777) == 0o640
     back = Trajectory.load(path)
     assert np.all(np.diff(back.t) > 0) and back.n_rotors == 3
+
+
+# --------------------------------------------------------------------------- written results
+
+
+def _dead_pid() -> int:
+    import subprocess
+
+    proc = subprocess.Popen(["true"])
+    proc.wait()
+    return proc.pid
+
+
+def _leftover(tmp_path, pid: int, folder: bool) -> Path:
+    path = tmp_path / f".run.nc.{pid}.tmp-abc"
+    if folder:
+        path.mkdir()
+        (path / "half.png").write_bytes(b"half")
+    else:
+        path.write_bytes(b"half a file")
+    return path
+
+
+# fmt: off
+LEFTOVERS = [
+    case("results", "leftover-file-of-a-killed-run-removed", "dead", False, False),
+    case("results", "leftover-folder-of-a-killed-run-removed", "dead", True, False),
+    case("results", "temporary-file-of-a-live-process-kept", "live", False, True),
+]
+# fmt: on
+
+
+@pytest.mark.parametrize(("who", "folder", "kept"), LEFTOVERS)
+def test_leftovers_of_killed_runs_are_removed_by_the_next_write(tmp_path, who, folder, kept):
+    pid = _dead_pid() if who == "dead" else os.getppid()
+    leftover = _leftover(tmp_path, pid, folder)
+    synthetic(n=5).save(tmp_path / "run.nc")
+    assert leftover.exists() == kept
+    assert (tmp_path / "run.nc").is_file()
+
+
+def test_folder_is_replaced_by_rename_and_follows_the_umask(tmp_path):
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    old = os.umask(0o027)
+    try:
+        with temporary_folder(out) as work:
+            write_text_atomic(work / "new.txt", "new")
+            replace_folder(work, out)
+    finally:
+        os.umask(old)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+    assert sorted(p.name for p in out.iterdir()) == ["new.txt"]
+    assert (out.stat().st_mode & 0o777) == 0o750
+    assert ((out / "new.txt").stat().st_mode & 0o777) == 0o640
+
+
+def test_a_failed_swap_keeps_the_old_folder(tmp_path):
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    with pytest.raises(FileNotFoundError):
+        replace_folder(tmp_path / "never-made", out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+    assert (out / "old.txt").read_text() == "old"
