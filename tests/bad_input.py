@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import collections
 from collections.abc import Iterable
+from types import ModuleType
 
 import pytest
+from _pytest.mark.structures import ParameterSet
 
 AREAS = {
     "airframes": "airframe parameters: ranges, shapes, rigid-body inertia, degenerate layouts",
@@ -17,8 +19,8 @@ AREAS = {
     "scenarios": "scenario values and `--set` overrides",
     "results": "trajectory files: foreign NetCDF, wrong shapes, not NetCDF; Trajectory arrays",
     "cli": "every subcommand and option: one line, exit code 2, no traceback",
-    "statuses": "runs that stop: non-finite torque or state, with the time and the quantity",
-    "signals": "SIGINT and SIGTERM during compiling, integration, writing: exit within 1 s",
+    "statuses": "non-finite torque or state: status non_finite, the time and the quantity",
+    "signals": "SIGINT, SIGTERM while compiling, integrating, reproducing: exit < 1 s, no leftover",
 }
 """The areas, in the README's order, with what their cases cover."""
 
@@ -28,6 +30,15 @@ def case(area: str, name: str, *values: object, marks: Iterable = ()) -> object:
     if area not in AREAS:
         raise ValueError(f"area: must be one of {list(AREAS)}, got {area!r}")
     return pytest.param(*values, id=f"{area}/{name}", marks=tuple(marks))
+
+
+def tables(module: ModuleType) -> list[list[object]]:
+    """The module's catalogue tables: its module-level lists of rows made by :func:`case`."""
+    return [
+        v for v in vars(module).values()
+        if isinstance(v, list) and v and all(isinstance(p, ParameterSet) for p in v)
+        and all("/" in (p.id or "") for p in v)
+    ]  # fmt: skip
 
 
 def counts(tables: Iterable[Iterable[object]]) -> dict[str, int]:
