@@ -17,6 +17,7 @@ AREAS = {
     "solver": "solver settings: rtol, atol, dt, max_steps, t_span, saveat, cost estimate",
     "controllers": "controller gains, limits and references",
     "scenarios": "scenario values and `--set` overrides",
+    "analyses": "degenerate or extreme airframes: 'no equilibrium exists' only when proven",
     "results": "trajectory files: foreign NetCDF, wrong shapes, not NetCDF; Trajectory arrays",
     "cli": "every subcommand and option: one line, exit code 2, no traceback",
     "statuses": "non-finite torque or state: status non_finite, the time and the quantity",

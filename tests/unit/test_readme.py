@@ -22,10 +22,11 @@ def test_ci_runs_exactly_the_readme_test_command():
 def test_bad_input_table_matches_the_catalogue():
     """The README's "How bad input is handled" table is the catalogue's count per area."""
     from tests import bad_input
-    from tests.integration import test_signals
+    from tests.integration import test_bad_analysis, test_signals
     from tests.unit import test_bad_cli, test_bad_input
 
-    found = [t for m in (test_bad_input, test_bad_cli, test_signals) for t in bad_input.tables(m)]
+    modules = (test_bad_input, test_bad_cli, test_bad_analysis, test_signals)
+    found = [t for m in modules for t in bad_input.tables(m)]
     ids = [p.id for t in found for p in t]
     assert len(ids) == len(set(ids)), "catalogue ids must be unique"
     table = bad_input.readme_table(bad_input.counts(found))

@@ -50,13 +50,27 @@ class TrirotorClosedForm:
         """Numbers for a symmetric trirotor airframe (raises ValueError for any other)."""
         values = symmetric_parameters(airframe)
         out = {
-            "rotor_speed": float(self.rotor_speed.subs(values)),
-            "yaw_rate": float(self.yaw_rate.subs(values)),
-            "torque": float(self.torque.subs(values)),
+            "rotor_speed": _real(self.rotor_speed, values, "rotor_speed"),
+            "yaw_rate": _real(self.yaw_rate, values, "yaw_rate"),
+            "torque": _real(self.torque, values, "torque"),
         }
         if self.hover_condition is not None:
-            out["hover_thrust_coefficient"] = float(self.hover_condition.subs(values))
+            out["hover_thrust_coefficient"] = _real(
+                self.hover_condition, values, "hover_thrust_coefficient"
+            )
         return out
+
+
+def _real(expr: sp.Expr, values: dict[sp.Symbol, float], name: str) -> float:
+    """A closed form's value, or ValueError when it is not a finite real number here (e.g.
+    Omega* = sqrt(m g / (c k)) with k = 0)."""
+    value = sp.N(expr.subs(values))
+    if not (value.is_real and value.is_finite):
+        raise ValueError(
+            f"closed forms: {name} = {value} is not a finite real number for this airframe "
+            "(a zero thrust coefficient or drag has no hover)"
+        )
+    return float(value)
 
 
 def symmetric_parameters(airframe: Airframe) -> dict[sp.Symbol, float]:

@@ -57,7 +57,9 @@ class Equilibrium:
     """Result of :func:`find_equilibrium` / :func:`find_relative_equilibrium`.
 
     ``exists`` is decided by ``residual < tolerance``; when it is False the other fields describe
-    the best (smallest-residual) point found, and ``message`` says so.
+    the best (smallest-residual) point found, and ``message`` says so: "no ... exists" only when
+    ``proven`` (a reason that holds for every point, :func:`no_equilibrium_reason`), otherwise
+    "the ... search did not converge" (none found; that is not a proof that none exists).
     """
 
     kind: Literal["equilibrium", "relative equilibrium"]
@@ -78,6 +80,8 @@ class Equilibrium:
     rotor_drag: RotorDrag
     seeds_tried: int
     message: str
+    proven: bool = True
+    """False when no point was found but nothing proves that none exists."""
 
     @property
     def conventions(self) -> Conventions:
@@ -239,12 +243,18 @@ def _solve(
     kind = "relative equilibrium" if spinning else "equilibrium"
     yaw_rate = float(z[2] * rate_scale) if spinning else 0.0
     xe = np.asarray(euler_state_from_quaternion_state(jnp.asarray(x)))
+    reason = None if found else no_equilibrium_reason(model, spinning)
+    search = (
+        f"the smallest scaled residual over {len(candidates)} seeds is {r:.3e} (>= {tolerance:.0e})"
+    )
     if found:
         message = f"{kind} found: scaled residual {r:.2e} < {tolerance:.0e}"
+    elif reason is not None:
+        message = f"no {kind} exists for these parameters: {reason}; {search}"
     else:
         message = (
-            f"no {kind} exists for these parameters: the smallest scaled residual over "
-            f"{len(candidates)} seeds is {r:.3e} (>= {tolerance:.0e})"
+            f"the {kind} search did not converge: {search}; none was found, which does not prove "
+            "that none exists"
         )
     return Equilibrium(
         kind=kind,
@@ -261,7 +271,37 @@ def _solve(
         rotor_drag=rotor_drag,
         seeds_tried=len(candidates),
         message=message,
+        proven=bool(found) or reason is not None,
     )
+
+
+def no_equilibrium_reason(model: QuaternionModel, spinning: bool) -> str | None:
+    """Why ``model`` has no (relative) equilibrium at all, when that can be shown, else None:
+
+    - gravity > 0 and no rotor has thrust (every thrust coefficient 0);
+    - an equilibrium at rest of the symmetric trirotor (paper Theorem 1): its hover balances the
+      rotor drag only while spinning, at the closed-form psi_dot* != 0, unless k is Eq. 26's.
+    """
+    af = model.airframe
+    if float(af.gravity) > 0 and not np.any(np.asarray(af.thrust_coefficients) > 0):
+        return "no rotor has thrust (every thrust coefficient is 0) to carry the weight"
+    if spinning:
+        return None
+    from trirotor.analysis import closed_forms  # sympy: only when the search failed
+
+    try:
+        form = closed_forms.trirotor_closed_form(model.reaction, model.rotor_drag)
+        values = form.evaluate(af)
+    except ValueError:  # not the symmetric trirotor, or no finite closed form
+        return None
+    if values["yaw_rate"] != 0.0:
+        at_rest = values.get("hover_thrust_coefficient")
+        when = f"k = {at_rest:.6g} N s^2" if at_rest is not None else "no thrust coefficient"
+        return (
+            f"the symmetric trirotor hovers only spinning, at psi_dot* = {values['yaw_rate']:.6g} "
+            f"rad/s (closed form; paper Theorem 1: at rest only for {when})"
+        )
+    return None
 
 
 def find_equilibrium(

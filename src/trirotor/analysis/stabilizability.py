@@ -98,6 +98,15 @@ def stabilizability(
     eq = equilibrium or find_equilibrium(model)
     airframe = model.airframe
     m = airframe.n_rotors
+    if not eq.exists and not eq.proven:
+        return StabilizabilityVerdict(
+            equilibrium=eq,
+            equilibrium_set=None,
+            n_inputs=m,
+            necessary_condition_holds=False,
+            verdict="undecided: the equilibrium search did not converge",
+            reason=f"no equilibrium was found to test the necessary condition; {eq.message}",
+        )
     if not eq.exists:
         return StabilizabilityVerdict(
             equilibrium=eq,

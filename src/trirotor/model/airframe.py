@@ -351,11 +351,13 @@ def unnamed(tree: Any) -> Any:
     computation for every differently named airframe of one structure; compiled entry points
     strip it first.
     """
-    return jax.tree_util.tree_map(
-        lambda a: dataclasses.replace(a, name="") if isinstance(a, Airframe) else a,
-        tree,
-        is_leaf=lambda a: isinstance(a, Airframe),
-    )
+    with warnings.catch_warnings():  # the airframe warned when it was made
+        warnings.simplefilter("ignore", DegenerateAirframeWarning)
+        return jax.tree_util.tree_map(
+            lambda a: dataclasses.replace(a, name="") if isinstance(a, Airframe) else a,
+            tree,
+            is_leaf=lambda a: isinstance(a, Airframe),
+        )
 
 
 # --------------------------------------------------------------------------- TOML
