@@ -580,3 +580,16 @@ def test_a_failed_swap_keeps_the_old_folder(tmp_path):
         replace_folder(tmp_path / "never-made", out)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
     assert (out / "old.txt").read_text() == "old"
+
+
+def test_the_end_time_saved_twice_is_kept_once_and_interp_works():
+    """Both backends save ts and t1 (SaveAt(ts, t1=True)); a completed run has t1 = ts[-1]."""
+    from trirotor.simulation.runs import trajectory
+
+    good = synthetic(n=5)
+    twice = [
+        np.concatenate([a, a[-1:]]) for a in (good.t, good.x, good.u, good.output, good.reference)
+    ]
+    traj = trajectory(*twice, "completed", 0.0, {}, QM, None)
+    assert len(traj.t) == 5 and np.all(np.diff(traj.t) > 0)
+    traj.to_xarray().interp(time=[0.5, 9.5])  # failed on the repeated sample
