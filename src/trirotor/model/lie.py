@@ -68,11 +68,12 @@ def input_lie_derivative(h: Output, g: Callable[[Array], Array]) -> Callable[[Ar
 
 @eqx.filter_jit
 def _input_rows(h: Output, f, g, t, x, k: int) -> tuple[Array, Array, Array]:
-    """|L_g L_f^k h_i|, |d(L_f^k h_i)/dx| and |g|; compiled once per output/model structure."""
+    """|L_g L_f^k h_i| and its round-off scale ||d(L_f^k h_i)/dx| |g||; compiled once per
+    output/model structure."""
     hk = lie_derivatives(h, f, k)[-1]
     grad = jax.jacfwd(hk, argnums=1)(t, x)
     gx = g(x)
-    return jnp.linalg.norm(grad @ gx, axis=1), jnp.linalg.norm(grad, axis=1), jnp.linalg.norm(gx)
+    return jnp.linalg.norm(grad @ gx, axis=1), jnp.linalg.norm(jnp.abs(grad) @ jnp.abs(gx), axis=1)
 
 
 def relative_degree(
@@ -88,8 +89,11 @@ def relative_degree(
     """Relative degree of each output component at (t, x).
 
     r_i is the first k with L_g L_f^(k-1) h_i != 0. A row counts as zero when its norm is below
-    ``tol`` times |d(L_f^(k-1) h_i)/dx| |g(x)|, i.e. when the gradient is numerically orthogonal
-    to every input direction (structural zeros are exact zeros under autodiff).
+    ``tol`` times that of |d(L_f^(k-1) h_i)/dx| |g(x)| (elementwise absolute values), the scale of
+    the round-off in the product: the decision is then invariant under any scaling of the states
+    and of time, so a fast spin (|psi_dot| ~ 1e4 rad/s at small body drag) cannot hide an input
+    behind large gradients in directions the input does not move (structural zeros are exact
+    zeros under autodiff).
 
     Raises:
         ValueError: if some output does not see the input within ``max_order`` derivatives.
@@ -98,9 +102,9 @@ def relative_degree(
     degrees: list[int | None] = [None] * p
     for k in range(max_order):
         rows = _input_rows(*unnamed((h, f, g)), t, x, k)
-        row_norms, grad_norms, g_norm = (np.asarray(a) for a in rows)
+        row_norms, scales = (np.asarray(a) for a in rows)
         for i in range(p):
-            if degrees[i] is None and row_norms[i] > tol * grad_norms[i] * g_norm:
+            if degrees[i] is None and row_norms[i] > tol * scales[i]:
                 degrees[i] = k + 1
         if all(d is not None for d in degrees):
             return tuple(int(d) for d in degrees)
