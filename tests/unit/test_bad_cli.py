@@ -4,8 +4,10 @@ any work; internal errors exit 1 with a hint, and ``--debug`` shows their traceb
 
 from __future__ import annotations
 
+import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -138,13 +140,48 @@ def test_no_work_leaves_nothing_behind(files):
     assert sorted(p.name for p in folder.iterdir()) == []
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder")
-def test_read_only_output_folder_is_refused_before_the_work(tmp_path):
-    ro = tmp_path / "ro"
-    ro.mkdir()
+# fmt: off
+READ_ONLY = [
+    case("cli", "read-only-out-simulate", ["simulate", "h1-setpoint", "--out", "{ro}"], r"out: the folder .*read-only\d* is not writable"),
+    case("cli", "read-only-out-reproduce", ["reproduce", "--out", "{ro}/report"], r"out: .*report: the folder .*read-only\d* is not writable"),
+    case("cli", "read-only-out-bench", ["bench", "--out", "{ro}"], r"out: the folder .*read-only\d* is not writable"),
+    case("cli", "read-only-out-animate", ["animate", "{run}", "--out", "{ro}/m.mp4"], r"out: .*m\.mp4: the folder .*read-only\d* is not writable"),
+]
+# fmt: on
+
+_READ_ONLY_RUN = """
+import json, sys
+from typer.testing import CliRunner
+from trirotor.cli import app
+runner = CliRunner()
+print(json.dumps([[r.exit_code, r.stderr] for r in (runner.invoke(app, a) for a in json.loads(sys.argv[1]))]))
+"""
+
+
+@pytest.fixture(scope="module")
+def read_only(files, tmp_path_factory) -> dict[str, tuple[int, str]]:
+    """The READ_ONLY cases run in one process without the power to write into a 0555 folder
+    (root keeps CAP_DAC_OVERRIDE otherwise; setpriv drops it)."""
+    ro = tmp_path_factory.mktemp("read-only")
     ro.chmod(0o555)
-    result = runner.invoke(app, ["simulate", "h1-setpoint", "--out", str(ro)])
-    assert result.exit_code == 2 and "is not writable" in result.stderr
+    names = {**files, "ro": str(ro)}
+    cases = [_args(p.values[0], names) for p in READ_ONLY]
+    command = [sys.executable, "-c", _READ_ONLY_RUN, json.dumps(cases)]
+    if os.geteuid() == 0:
+        if shutil.which("setpriv") is None:
+            pytest.skip("root may write into a read-only folder, and setpriv is missing")
+        command = ["setpriv", "--bounding-set", "-dac_override,-dac_read_search", "--", *command]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), str(ROOT)])}
+    done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=120, check=True)
+    results = json.loads(done.stdout.splitlines()[-1])
+    return {p.id: tuple(r) for p, r in zip(READ_ONLY, results, strict=True)}
+
+
+@pytest.mark.parametrize(("args", "match"), READ_ONLY)
+def test_read_only_output_is_refused_before_the_work(read_only, request, args, match):
+    code, stderr = read_only[request.node.callspec.id]
+    assert code == 2 and len(stderr.splitlines()) == 1, stderr
+    assert re.search(match, stderr), stderr
 
 
 def test_a_warning_is_one_line_and_the_command_goes_on(files):
