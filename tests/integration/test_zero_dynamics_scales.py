@@ -50,20 +50,13 @@ def test_relative_degree_is_scale_invariant(d_r):
     assert len(invariant_zeros(model, eq)) == 5  # the 6 of Euler less psi's structural 0
 
 
-@pytest.mark.parametrize(
-    "d_r",
-    [
-        *DRAGS[:4],
-        *[
-            pytest.param(d, marks=pytest.mark.xfail(strict=True, reason="A_cl ~ 1e14: the "
-                         "projected zero dynamics lose the small eigenvalues (open)"))
-            for d in DRAGS[4:]
-        ],
-    ],
-)  # fmt: skip
+@pytest.mark.parametrize("d_r", DRAGS)
 def test_zero_dynamics_stability_agrees_with_the_invariant_zeros(d_r):
+    """Below d_r = 1e-4 the projection in unscaled states gave max Re -0.014 (stable) where the
+    zeros are at +0.0156 (d_r = 1.26e-5), and +61 at 1e-6."""
     model, eq = _hover(d_r)
     zd = zero_dynamics(model, eq)
     zeros = invariant_zeros(model, eq)
-    assert zd.max_real_part == pytest.approx(float(zeros.real.max()), rel=1e-3, abs=1e-6)
+    # measured: 4 digits or more for d_r >= 1e-5, 0.4 % at 1e-6 (both near their round-off)
+    assert zd.max_real_part == pytest.approx(float(zeros.real.max()), rel=1e-2, abs=1e-6)
     assert zd.stable == bool(zeros.real.max() < 0)

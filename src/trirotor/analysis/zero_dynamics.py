@@ -91,7 +91,12 @@ class ZeroDynamics:
 def zero_dynamics_jacobian(
     reduced: YawReducedModel, x: jax.Array, degrees: tuple[int, ...]
 ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
-    """(A_zd, alpha, A_cl, N) at x, N an orthonormal basis of T Z*; JAX-traceable (vmaps).
+    """(A_zd, alpha, A_cl, N) at x, N a basis of T Z*; JAX-traceable (vmaps).
+
+    The projection runs in the scaled states x / s (:func:`state_scales`) with the rows of
+    d sigma / dx normalised, and N is orthonormal there: at a fast spin (|psi_dot| ~ 1e4 rad/s,
+    |A_cl| ~ 1e14) the unscaled projection lost the slow zero-dynamics eigenvalues (0.01 1/s)
+    to round-off, and called an unstable hover stable.
 
     A_cl, the Jacobian of z -> F(z, u*(z)) with u* = -alpha^-1 beta, by the implicit function
     theorem: phi(z, u) = L_F(., u) L_f^(r-1) h (z) = beta(z) + alpha(z) u vanishes along u*(z),
@@ -112,11 +117,19 @@ def zero_dynamics_jacobian(
     F_z = jax.jacfwd(lambda z: reduced.F(z, u))(x)
     F_u = jax.jacfwd(lambda v: reduced.F(x, v))(u)
     A_cl = F_z - F_u @ jnp.linalg.solve(alpha, jax.jacfwd(phi)(x))
-    dsigma = jax.jacfwd(lambda z: dec.chains(0.0, z))(x)
+    s = state_scales(x)
+    dsigma = jax.jacfwd(lambda z: dec.chains(0.0, z))(x) * s[None, :]
+    dsigma = dsigma / jnp.linalg.norm(dsigma, axis=1, keepdims=True)  # same null space
     r = sum(degrees)
     _, _, Vt = jnp.linalg.svd(dsigma)
-    N = Vt[r:].T  # orthonormal basis of T Z*
-    return N.T @ A_cl @ N, alpha, A_cl, N
+    N_s = Vt[r:].T  # orthonormal basis of T Z* in the scaled states
+    A_s = A_cl * s[None, :] / s[:, None]
+    return N_s.T @ A_s @ N_s, alpha, A_cl, N_s * s[:, None]
+
+
+def state_scales(x: jax.Array) -> jax.Array:
+    """Characteristic magnitudes of the states at the operating point: max(|x_i|, 1)."""
+    return jnp.maximum(jnp.abs(x), 1.0)
 
 
 def zero_dynamics(model: EulerModel | QuaternionModel, eq: Equilibrium) -> ZeroDynamics:
@@ -126,7 +139,9 @@ def zero_dynamics(model: EulerModel | QuaternionModel, eq: Equilibrium) -> ZeroD
     x = jnp.asarray(eq.reduced_state)
     degrees = relative_degree(_position, reduced.f, reduced.g, 0.0, x)
     A_zd, alpha, A_cl, N = eqx.filter_jit(zero_dynamics_jacobian)(unnamed(reduced), x, degrees)
-    defect = float(jnp.linalg.norm(A_cl @ N - N @ A_zd) / jnp.linalg.norm(A_cl))
+    s = state_scales(x)  # the defect in the scaled states, where N is orthonormal
+    A_s, N_s = A_cl * s[None, :] / s[:, None], N / s[:, None]
+    defect = float(jnp.linalg.norm(A_s @ N_s - N_s @ A_zd) / jnp.linalg.norm(A_s))
     eigenvalues = np.concatenate([np.asarray(jnp.linalg.eigvals(A_zd)), [0.0]])
     order = np.argsort(-eigenvalues[:-1].real)
     return ZeroDynamics(
