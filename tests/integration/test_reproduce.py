@@ -157,8 +157,13 @@ def test_report_in_a_real_browser(report, analysis):
     )
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1280,2000",
-                "--enable-unsafe-swiftshader"):  # fmt: skip  (the viewers' WebGL, in software)
+    for arg in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--window-size=1280,2000",
+        "--enable-unsafe-swiftshader",
+    ):  # fmt: skip  (the viewers' WebGL, in software)
         options.add_argument(arg)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(service=Service(driver_path), options=options)

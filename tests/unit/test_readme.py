@@ -41,3 +41,19 @@ def test_the_test_script_installs_what_the_tests_need():
     for package in ("python3-venv", "chromium", "chromium-driver"):
         assert f"missing+=({package})" in script
     subprocess.run(["bash", "-n", str(ROOT / "tests" / "run")], check=True)  # it parses
+
+
+def test_bad_input_table_matches_the_catalogue():
+    """The README's "How bad input is handled" table is the catalogue's count per area."""
+    from tests import bad_input
+    from tests.integration import test_bad_analysis, test_signals
+    from tests.unit import test_bad_cli, test_bad_input
+
+    modules = (test_bad_input, test_bad_cli, test_bad_analysis, test_signals)
+    found = [t for m in modules for t in bad_input.tables(m)]
+    ids = [p.id for t in found for p in t]
+    assert len(ids) == len(set(ids)), "catalogue ids must be unique"
+    table = bad_input.readme_table(bad_input.counts(found))
+    assert table in (ROOT / "README.md").read_text(), (
+        f"README table is stale; it should be:\n{table}"
+    )

@@ -145,8 +145,8 @@ def test_cli_view_bad_input_is_one_line_and_exit_2(tmp_path):
     good = synthetic().save(tmp_path / "run.nc")
     (tmp_path / "notes.nc").write_text("not NetCDF")
     cases = {
-        "no such file": [str(tmp_path / "absent.nc")],
-        "not a trirotor trajectory file": [str(tmp_path / "notes.nc")],
+        "absent.nc does not exist": [str(tmp_path / "absent.nc")],
+        "notes.nc is not a NetCDF": [str(tmp_path / "notes.nc")],
         "folder": [str(good), "--out", str(tmp_path / "missing" / "v.html")],
         "is a folder": [str(good), "--out", str(tmp_path)],
         # /sys refuses new files, even to root (who ignores a read-only mode bit)

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from trirotor.errors import InputError
 from trirotor.files import write_text_atomic
 from trirotor.model.airframe import Airframe, resolve_airframe
 from trirotor.trajectory import Trajectory
@@ -68,7 +69,7 @@ def _tilt_deg(e: np.ndarray, axis: np.ndarray) -> np.ndarray:
 def _run(traj: Trajectory, airframe: Airframe, name: str, max_samples: int) -> dict[str, Any]:
     """One run as the page's data: decimated samples and the airframe's geometry."""
     if traj.n_rotors != airframe.n_rotors:
-        raise ValueError(
+        raise InputError(
             f"{name}: airframe {airframe.name!r} has {airframe.n_rotors} rotors, "
             f"the trajectory {traj.n_rotors}"
         )
@@ -199,7 +200,7 @@ def view(
     """
     runs = [trajectories] if isinstance(trajectories, Trajectory) else list(trajectories)
     if not runs:
-        raise ValueError("view: no trajectory given")
+        raise InputError("view: no trajectory given")
     if airframes is None:
         frames = [resolve_airframe(str(tr.settings.get("airframe", "paper"))) for tr in runs]
     elif isinstance(airframes, Airframe):
@@ -209,7 +210,7 @@ def view(
     if names is None:
         names = [str(tr.settings.get("scenario", f"run {i + 1}")) for i, tr in enumerate(runs)]
     if not len(frames) == len(names) == len(runs):
-        raise ValueError(
+        raise InputError(
             f"view: {len(runs)} trajectories, {len(frames)} airframes, {len(names)} names"
         )
     labels = _unique(list(names))
