@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import trirotor  # noqa: F401  (enables float64)
+from trirotor.jax_cache import JAX_CACHE_ENV, enable_jax_cache
 
 jax.config.update("jax_enable_x64", True)
 
@@ -35,8 +36,8 @@ def pytest_configure(config: pytest.Config) -> None:
     Empty at the start of each run, so nothing is carried from an earlier run."""
     if not hasattr(config, "workerinput"):
         os.environ[_RUN_FOLDER] = tempfile.mkdtemp(prefix="trirotor-tests-")
-    jax.config.update("jax_compilation_cache_dir", str(_run_folder() / "jax"))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    os.environ[JAX_CACHE_ENV] = str(_run_folder() / "jax")  # the CLI's, in and out of process
+    enable_jax_cache()
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:

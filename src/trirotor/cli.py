@@ -18,6 +18,7 @@ from rich.table import Table
 
 from trirotor.command import DEBUG_ENV, ReportingGroup, set_debug
 from trirotor.files import check_output_file, check_output_folder
+from trirotor.jax_cache import enable_jax_cache
 from trirotor.model.airframe import Airframe, resolve_airframe
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 
@@ -31,12 +32,15 @@ app = typer.Typer(
 
 @app.callback()
 def main(
+    ctx: typer.Context,
     debug: Annotated[
         bool, typer.Option("--debug", help=f"show tracebacks of internal errors (or {DEBUG_ENV}=1)")
     ] = False,
 ) -> None:
     """trirotor: the paper's trirotor UAV and any other multirotor, modeled and analysed."""
     set_debug(debug)
+    if ctx.invoked_subcommand != "bench":  # the benchmarks measure compilation too
+        enable_jax_cache()
 
 
 class ReactionOption(StrEnum):
