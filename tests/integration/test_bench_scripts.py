@@ -36,10 +36,11 @@ def test_bench_without_a_checkout_from_a_shell(tmp_path):
 
 @pytest.mark.slow
 def test_benchmark_scripts_run_from_anywhere(tmp_path):
-    """`python benchmarks/run.py` and `python benchmarks/baselines.py` import the checkout's
+    """`python benchmarks/run.py`, `baselines.py` and `wall_times.py` import the checkout's
     `benchmarks` package without it on the path (here: their --help, after the imports)."""
     env = {**os.environ, "PYTHONPATH": str(PACKAGE.parent)}
-    for script, usage in (("run.py", "--quick"), ("baselines.py", "--check-reference")):
+    scripts = (("run.py", "--quick"), ("baselines.py", "--check-reference"))
+    for script, usage in (*scripts, ("wall_times.py", "--skip-full")):
         proc = subprocess.run(
             [sys.executable, str(ROOT / "benchmarks" / script), "--help"],
             cwd=tmp_path,
