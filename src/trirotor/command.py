@@ -56,6 +56,8 @@ def _report(exc: BaseException) -> int:
     """Print ``exc`` as one line and return the exit code."""
     if isinstance(exc, typer.Exit):
         return exc.exit_code
+    if isinstance(exc, SystemExit):  # e.g. click's own exit when the output pipe closes
+        return exc.code if isinstance(exc.code, int) else 1
     if isinstance(exc, typer.Abort):
         typer.echo("error: aborted", err=True)
         return 1
