@@ -23,11 +23,11 @@ from trirotor.errors import InputError
 from trirotor.files import replace_folder, temporary_folder, write_text_atomic
 from trirotor.model.airframe import (
     AirframeError,
-    DegenerateAirframeWarning,
     airframe_from_toml,
     load_airframe,
     resolve_airframe,
 )
+from trirotor.model.degeneracy import DegenerateAirframeWarning
 from trirotor.scenarios import ScenarioError, load_scenario
 from trirotor.simulation.runs import LongRunWarning, SimulationOptions, prepare
 from trirotor.trajectory import Trajectory, TrajectoryFileError
