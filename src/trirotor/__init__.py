@@ -64,6 +64,7 @@ if TYPE_CHECKING:  # what the lazy names below resolve to, for type checkers and
     )
     from trirotor.scenarios import list_scenarios, load_scenario
     from trirotor.simulation import simulate, simulate_ensemble
+    from trirotor.sweeps import sweep
     from trirotor.trajectory import Trajectory
     from trirotor.viz import plots
     from trirotor.viz.viewer import view
@@ -99,6 +100,7 @@ _LAZY: dict[str, tuple[str, str | None]] = {
     # the paper's experiments and figures
     "load_scenario": ("trirotor.scenarios", "load_scenario"),
     "list_scenarios": ("trirotor.scenarios", "list_scenarios"),
+    "sweep": ("trirotor.sweeps", "sweep"),
     "plots": ("trirotor.viz.plots", None),
     "view": ("trirotor.viz.viewer", "view"),
 }
@@ -160,6 +162,7 @@ __all__ = [
     "stabilizability",
     "stabilized_output_zeroing",
     "state_symbols",
+    "sweep",
     "view",
     "zero_dynamics",
 ]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 import time
 import tomllib
@@ -420,3 +421,57 @@ def bench(
         results, paths = runner.bench(out, quick=quick)
     Console().print(runner.to_markdown(results), markup=False, highlight=False)
     typer.echo(f"written {', '.join(str(p) for p in paths)}")
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+@app.command()
+def sweep(
+    spec: Annotated[Path, typer.Argument(help="sweep spec TOML file (docs/sweeps.md)")],
+    out: Annotated[
+        Path | None, typer.Option(help="Zarr store; default NAME.zarr, NAME from the spec")
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="a Dask scheduler's address; default an embedded LocalCluster"),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="continue the store at --out: run only missing chunks")
+    ] = False,
+    workers: Annotated[
+        int | None, typer.Option(help="worker processes of the embedded LocalCluster")
+    ] = None,
+) -> None:
+    """Run a parameter / initial-state sweep on Dask; each finished chunk is written to Zarr."""
+    from trirotor.sweeps import SweepError, load_spec
+    from trirotor.sweeps import sweep as run_sweep
+
+    try:
+        parsed = load_spec(spec)
+    except SweepError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(code=2) from None
+    store = out if out is not None else Path(f"{parsed.name}.zarr")
+    signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM stops the sweep as Ctrl-C does
+    start = time.perf_counter()
+    try:
+        ds = run_sweep(
+            parsed, store, scheduler=scheduler, resume=resume, workers=workers, progress=True
+        )
+    except SweepError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(code=2) from None
+    except OSError as exc:
+        typer.echo(f"error: --scheduler {scheduler}: {exc}", err=True)
+        raise typer.Exit(code=2) from None
+    except KeyboardInterrupt:
+        typer.echo(
+            f"interrupted: the finished chunks are in {store}; continue with "
+            f"trirotor sweep {spec} --out {store} --resume",
+            err=True,
+        )
+        raise typer.Exit(code=130) from None
+    runs = int(ds.attrs["runs"])
+    typer.echo(f"{runs} runs in {time.perf_counter() - start:.1f} s, written {store}")

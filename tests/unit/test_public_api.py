@@ -11,6 +11,7 @@ import pytest
 import trirotor as tr
 from trirotor.model.airframe import Airframe
 from trirotor.simulation import simulate
+from trirotor.sweeps import sweep
 from trirotor.viz import plots
 from trirotor.viz.viewer import view
 
@@ -26,6 +27,7 @@ def test_public_names_are_the_package_objects():
     assert tr.Airframe is Airframe
     assert tr.simulate is simulate
     assert tr.view is view
+    assert tr.sweep is sweep
     assert isinstance(tr.plots, types.ModuleType) and tr.plots is plots
     assert sorted(tr.__all__) == sorted(set(tr.__all__))
 
@@ -41,8 +43,8 @@ def test_import_trirotor_stays_light():
     code = (
         "import sys, trirotor; "
         "print(' '.join(m for m in ('trirotor.control', 'trirotor.simulation', "
-        "'trirotor.scenarios', 'trirotor.viz.plots', 'trirotor.viz.viewer', 'matplotlib', "
-        "'diffrax') if m in sys.modules))"
+        "'trirotor.scenarios', 'trirotor.sweeps', 'trirotor.viz.plots', 'trirotor.viz.viewer', "
+        "'matplotlib', 'diffrax', 'distributed', 'zarr') if m in sys.modules))"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout.strip() == ""

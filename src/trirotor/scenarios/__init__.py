@@ -29,7 +29,7 @@ from trirotor.control.relaxed_hover import (
     relaxed_hover,
     stabilized_output_zeroing,
 )
-from trirotor.model.airframe import resolve_airframe
+from trirotor.model.airframe import Airframe, resolve_airframe
 from trirotor.model.conventions import Conventions
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.rotation import quaternion_from_euler
@@ -168,11 +168,12 @@ class Scenario:
         setup = self.setup()
         return setup.model, setup.controller, setup.x0
 
-    def setup(self) -> Setup:
+    def setup(self, airframe: Airframe | None = None) -> Setup:
         """Plant, controller, initial state and, for the hover-stabilizing kinds, the design
-        (linearization and closed-loop spectrum)."""
+        (linearization and closed-loop spectrum); ``airframe`` replaces the scenario's own (a
+        sweep's parameter point)."""
         d = self.data
-        af = resolve_airframe(d["airframe"])
+        af = airframe if airframe is not None else resolve_airframe(d["airframe"])
         try:
             conventions = Conventions(
                 d.get("reaction", "physical"), d.get("rotor_drag", "absolute")

@@ -1,0 +1,128 @@
+"""``sweep``: a spec's runs as Dask tasks (one per chunk) on an embedded ``LocalCluster`` or an
+existing cluster, each finished chunk written to the Zarr store; ``resume`` runs only the chunks
+the store lacks."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from distributed import Client, LocalCluster, as_completed
+from tqdm import tqdm
+
+from trirotor.scenarios import ScenarioError, Setup
+from trirotor.simulation import simulate_ensemble
+from trirotor.sweeps.chunk import run_chunk
+from trirotor.sweeps.fields import SweepError
+from trirotor.sweeps.plan import Plan, make_plan
+from trirotor.sweeps.spec import SweepSpec, load_spec
+from trirotor.sweeps.store import SweepStore, open_sweep
+
+__all__ = ["sweep"]
+
+
+def _identity(value: Plan | Setup | None) -> Plan | Setup | None:
+    return value
+
+
+def _warm_up(plan: Plan) -> Setup:
+    """The nominal setup, and its kernels compiled (or loaded) here, into the disk cache the
+    workers load them from."""
+    try:
+        setup = plan.scenario.setup()
+    except ScenarioError as exc:
+        raise SweepError(f"scenario: {exc}") from None
+    data = plan.scenario.data
+    span = (0.0, min(float(data["duration"]), 0.01))
+    simulate_ensemble(  # two runs: the batch kernel, not the single-run one
+        [setup.model] * 2, [setup.controller] * 2, np.stack([setup.x0] * 2), span, saveat=2,
+        backend="numba", **dict(data.get("solver", {})),
+    )  # fmt: skip
+    return setup
+
+
+@contextlib.contextmanager
+def _client(scheduler: str | None, workers: int | None) -> Iterator[Client]:
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client
+        return
+    with (
+        LocalCluster(
+            n_workers=workers, threads_per_worker=1, host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+        ) as cluster,
+        Client(cluster) as client,
+    ):  # fmt: skip
+        yield client
+
+
+def _dashboard(client: Client) -> str:
+    services = client.scheduler_info().get("services", {})
+    return client.dashboard_link if "dashboard" in services else "none"
+
+
+def sweep(
+    spec: SweepSpec | str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    *,
+    scheduler: str | None = None,
+    resume: bool = False,
+    workers: int | None = None,
+    progress: bool = False,
+) -> xr.Dataset:
+    """Run a sweep and return its store as an :class:`xarray.Dataset`.
+
+    Args:
+        spec: a :class:`SweepSpec` or a spec TOML file (:mod:`trirotor.sweeps.spec`).
+        out: the Zarr store (default ``<name>.zarr``); it must not exist unless ``resume``.
+        scheduler: a Dask scheduler's address; default an embedded ``LocalCluster`` on
+            127.0.0.1 with ``workers`` single-threaded worker processes.
+        resume: continue the store at ``out``: only the chunks it lacks are run; a store of
+            another spec is refused, naming the difference, and left as it is.
+        progress: a progress bar (runs done, runs per second, the dashboard's address).
+
+    Raises:
+        SweepError: the spec or the store is invalid (nothing is run or written).
+    """
+    if not isinstance(spec, SweepSpec):
+        spec = load_spec(spec)
+    plan = make_plan(spec)
+    out = Path(out) if out is not None else Path(f"{spec.name}.zarr")
+    if resume:
+        store = SweepStore.resume(out, plan)
+        setup = _warm_up(plan)
+    else:
+        setup = _warm_up(plan)
+        store = SweepStore.create(out, plan, n_states=len(setup.x0))
+    chunks = [c for c, done in zip(plan.chunks(), store.done().ravel(), strict=True) if not done]
+    sizes = {c: int(np.prod([s.stop - s.start for s in plan.region(c)])) for c in chunks}
+    with _client(scheduler, workers) as client:
+        prefix = f"trirotor-sweep-{plan.token}"
+        plan_future = client.submit(_identity, plan, key=f"{prefix}-plan")
+        base = None if plan.parameter_dims else setup
+        base_future = client.submit(_identity, base, key=f"{prefix}-setup")
+        futures = {
+            client.submit(
+                run_chunk, plan_future, c, base_future, key=f"{prefix}-{'-'.join(map(str, c))}"
+            ): c
+            for c in chunks
+        }
+        bar = tqdm(
+            total=plan.runs, initial=plan.runs - sum(sizes.values()), unit="run",
+            desc=f"{spec.name} (dashboard {_dashboard(client)})", disable=not progress,
+            smoothing=0.1,
+        )  # fmt: skip
+        try:
+            for future in as_completed(futures):
+                chunk = futures[future]
+                store.write(chunk, future.result())
+                bar.update(sizes[chunk])
+        finally:
+            bar.close()
+            client.cancel(list(futures))
+    return open_sweep(out)

@@ -1,0 +1,184 @@
+"""Sweep specs: TOML and dataclasses agree, every bad spec is refused before any work, naming
+the field, and a store refuses a spec that is not its own without being touched. Nothing here
+compiles a kernel or runs a simulation."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from trirotor.cli import app
+from trirotor.sweeps import Grid, Metrics, Random, SweepError, SweepSpec, Values, spec_from_toml
+from trirotor.sweeps.plan import make_plan
+from trirotor.sweeps.store import SweepStore, open_sweep
+
+ROOT = Path(__file__).resolve().parents[2]
+
+BASE = """
+name = "t"
+scenario = "relaxed-hover"
+runs_per_chunk = 6
+
+[overrides]
+duration = 2.0
+saveat = 201
+"""
+
+AXES = """
+[[axes]]
+field = "state.roll_deg"
+start = -20.0
+stop = 20.0
+num = 3
+
+[[axes]]
+name = "inertia_error"
+fields = ["airframe.inertia[0][0]", "airframe.inertia[1][1]", "airframe.inertia[2][2]"]
+samples = 4
+seed = 3
+relative = 0.2
+
+[[axes]]
+field = "airframe.rotors[*].drag"
+values = [1.8e-6, 3.6e-6]
+
+[metrics]
+keep = ["status", "final_tilt_deg", "outcome"]
+trajectory_samples = 11
+"""
+
+
+def test_toml_and_dataclasses_are_the_same_spec():
+    spec = spec_from_toml(BASE + AXES)
+    same = SweepSpec(
+        scenario="relaxed-hover",
+        axes=(
+            Grid("state.roll_deg", -20.0, 20.0, 3),
+            Random(
+                ("airframe.inertia[0][0]", "airframe.inertia[1][1]", "airframe.inertia[2][2]"),
+                samples=4, seed=3, relative=0.2, name="inertia_error",
+            ),
+            Values("airframe.rotors[*].drag", (1.8e-6, 3.6e-6)),
+        ),
+        overrides={"duration": 2.0, "saveat": 201},
+        metrics=Metrics(keep=("status", "final_tilt_deg", "outcome"), trajectory_samples=11),
+        runs_per_chunk=6,
+        name="t",
+    )  # fmt: skip
+    assert spec == same
+    assert spec_from_toml(spec.to_toml()) == spec
+
+
+def test_the_plan_orders_parameters_first_and_draws_seeded_samples():
+    plan = make_plan(spec_from_toml(BASE + AXES))
+    assert [d.name for d in plan.dims] == ["inertia_error", "drag", "roll_deg"]
+    assert plan.shape == (4, 2, 3) and plan.runs == 24
+    assert plan.chunk_shape == (1, 2, 3) and plan.grid == (4, 1, 1)
+    J = plan.dims[0].values
+    assert np.all(np.abs(J / 5e-4 - 1) <= 0.2) and len(np.unique(J)) == 12
+    assert np.array_equal(make_plan(spec_from_toml(BASE + AXES)).dims[0].values, J)
+    scenario, airframe = plan.point((1, 1))
+    assert float(airframe.inertia[1, 1]) == J[1, 1]
+    assert [float(r.drag) for r in airframe.rotors] == [3.6e-6] * 3
+    assert scenario is plan.scenario
+
+
+def test_an_off_diagonal_entry_keeps_the_matrix_symmetric():
+    spec = spec_from_toml(BASE + '[[axes]]\nfield = "airframe.inertia[0][1]"\nvalues = [1e-5]\n')
+    _, airframe = make_plan(spec).point((0,))
+    assert float(airframe.inertia[0, 1]) == float(airframe.inertia[1, 0]) == 1e-5
+
+
+def test_scenario_keys_are_swept_through_the_scenario():
+    spec = spec_from_toml(BASE + '[[axes]]\nfield = "controller.max_error"\nvalues = [2.0, 4.0]\n')
+    plan = make_plan(spec)
+    scenario, airframe = plan.point((1,))
+    assert scenario.data["controller"]["max_error"] == 4.0 and airframe is None
+
+
+def axis(text: str) -> str:
+    return BASE + "[[axes]]\n" + text + "\n"
+
+
+MASS = 'field = "airframe.mass"\n'
+ONE = axis(MASS + "values = [0.1]")
+RANDOM = "samples = 4\nseed = 0\nrelative = "
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (BASE, "axes: a sweep needs at least one axis"),
+        ("colour = 1\n" + BASE + AXES, r"unknown key\(s\) \['colour'\]"),
+        (axis(MASS + "values = []"), r"axes\[0\].values: an axis needs"),
+        (axis(MASS + "start = 0.1\nstop = 0.2\nnum = 0"), r"axes\[0\].num: must be >= 1"),
+        (axis(MASS + "start = 0.1\nstop = 0.2"), r"missing key\(s\) \['num'\]"),
+        (axis(MASS + "values = [0.1]\nstep = 2"), r"unknown key\(s\) \['step'\]"),
+        (axis('field = "airframe.massive"\nvalues = [0.1]'), "no field 'massive'; valid fields"),
+        (axis('field = "airframe.rotors[3].drag"\nvalues = [0.1]'), r"index in 0..2"),
+        (axis(MASS + "values = [-0.1]"), r"point mass\[0\]: mass: must be > 0"),
+        (axis('field = "state.roll"\nvalues = [1.0]'), "unknown state field; valid fields"),
+        (axis('field = "state.position[3]"\nvalues = [1.0]'), r"takes one index in 0..2"),
+        (axis('field = "reference.colour"\nvalues = [1.0]'), "reference.colour: unknown key"),
+        (axis('field = "duration"\nvalues = [1.0]'), "duration: cannot be swept"),
+        (axis('fields = ["airframe.mass"]\n' + RANDOM + "1.5"), r"relative: must be in \(0, 1\)"),
+        (axis('fields = ["reference.frequency"]\n' + RANDOM + "0.1"), "no nominal value"),
+        (ONE + '[metrics]\nkeep = ["tilt"]\n', r"unknown metric\(s\) \['tilt'\]"),
+        (ONE + "[metrics]\ntrajectory_samples = 7\n", "do not divide"),
+        (ONE + "[[axes]]\n" + MASS + "values = [0.2]\n", "'mass' is also axes"),
+    ],
+)
+def test_a_bad_spec_is_refused_naming_the_field(text, message):
+    with pytest.raises(SweepError, match=message):
+        make_plan(spec_from_toml(text))
+
+
+def test_the_cli_refuses_a_bad_spec_in_one_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(axis('field = "airframe.massive"\nvalues = [0.1]'))
+    result = CliRunner().invoke(app, ["sweep", str(path), "--out", str(tmp_path / "s.zarr")])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: axes[0].field: airframe.massive")
+    assert not (tmp_path / "s.zarr").exists()
+
+
+def _tree(path: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(path)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(path.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_a_store_refuses_another_spec_and_is_left_as_it_was(tmp_path):
+    plan = make_plan(spec_from_toml(BASE + AXES))
+    store = SweepStore.create(tmp_path / "s.zarr", plan, n_states=16)
+    ds = open_sweep(store.path)
+    sizes = {"inertia_error": 4, "drag": 2, "roll_deg": 3, "time": 11, "state": 16}
+    assert dict(ds.sizes) == sizes
+    assert "[[axes]]" in ds.attrs["spec"] and '"inertia_error": 3' in ds.attrs["seeds"]
+    assert not store.done().any()
+    before = _tree(store.path)
+    other = make_plan(spec_from_toml((BASE + AXES).replace("num = 3", "num = 5")))
+    with pytest.raises(SweepError, match=r"spec differs from the store's: axes\[0\].num: 3 in"):
+        SweepStore.resume(store.path, other)
+    moved = make_plan(spec_from_toml((BASE + AXES).replace("duration = 2.0", "duration = 3.0")))
+    with pytest.raises(SweepError, match=r"overrides\.duration: 2\.0 in the store, 3\.0 now"):
+        SweepStore.resume(store.path, moved)
+    with pytest.raises(SweepError, match="exists; resume it"):
+        SweepStore.create(store.path, plan, n_states=16)
+    assert _tree(store.path) == before
+    assert SweepStore.resume(store.path, plan).done().shape == plan.grid
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.zarr"]  # no temporary left
+
+
+def test_the_example_spec_is_valid():
+    from trirotor.sweeps import load_spec
+
+    plan = make_plan(load_spec(ROOT / "examples" / "basin.toml"))
+    assert plan.runs >= 16
