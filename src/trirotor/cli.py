@@ -443,6 +443,9 @@ def sweep(
     workers: Annotated[
         int | None, typer.Option(help="worker processes of the embedded LocalCluster")
     ] = None,
+    plot: Annotated[
+        bool, typer.Option("--plot", help="then draw the basin map of two axes to STORE.png")
+    ] = False,
 ) -> None:
     """Run a parameter / initial-state sweep on Dask; each finished chunk is written to Zarr."""
     from trirotor.sweeps import SweepError, load_spec
@@ -475,3 +478,13 @@ def sweep(
         raise typer.Exit(code=130) from None
     runs = int(ds.attrs["runs"])
     typer.echo(f"{runs} runs in {time.perf_counter() - start:.1f} s, written {store}")
+    if plot:
+        from trirotor.viz.plots import basin_map_figure
+
+        try:
+            figure = basin_map_figure(ds)
+        except ValueError as exc:
+            typer.echo(f"error: --plot: {exc}", err=True)
+            raise typer.Exit(code=2) from None
+        figure.savefig(store.with_suffix(".png"), dpi=120)
+        typer.echo(f"written {store.with_suffix('.png')}")
