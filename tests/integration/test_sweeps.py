@@ -26,7 +26,7 @@ import zarr
 from distributed import Client
 
 import trirotor as tr
-from trirotor.sweeps import open_sweep
+from trirotor.sweeps import open_sweep, spec_from_toml
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -206,6 +206,51 @@ def test_sigint_then_resume_gives_the_uninterrupted_store(cluster, spec_file, re
     _assert_identical(out, reference)
     for p, (mtime, digest) in kept.items():  # the chunks stored before were not computed again
         assert (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest()) == (mtime, digest)
+
+
+PARAMETER_SPEC = """
+name = "drag-test"
+scenario = "relaxed-hover"
+runs_per_chunk = 2
+
+[overrides]
+duration = 1.0
+saveat = 101
+
+[[axes]]
+field = "state.position[0]"
+values = [0.0, 0.25]
+
+[[axes]]
+field = "airframe.rotors[*].drag"
+values = [1.8e-6, 2.4e-6]
+"""
+
+
+def test_a_parameter_sweep_designs_each_point_on_the_workers(cluster, tmp_path):
+    """Each chunk is one drag value (the parameter axis comes first): the workers design its
+    hover and controller; the runs equal a scenario run on that airframe, made here."""
+    spec = spec_from_toml(PARAMETER_SPEC)
+    ds = tr.sweep(spec, tmp_path / "drag.zarr", scheduler=cluster.address)
+    assert list(ds.final_tilt_deg.dims) == ["drag", "position"]
+    assert _done(tmp_path / "drag.zarr").shape == (2, 1)
+    scenario = tr.load_scenario("relaxed-hover").with_overrides({"duration": 1.0, "saveat": 101})
+    for i, drag in enumerate([1.8e-6, 2.4e-6]):
+        data = tr.preset("paper").to_dict()
+        for rotor in data["rotors"]:
+            rotor["drag"] = drag
+        setup = scenario.setup(tr.Airframe.from_dict(data))
+        X = np.stack([setup.x0, setup.x0])
+        X[1, 0] += 0.25
+        runs = tr.simulate_ensemble(
+            [setup.model] * 2, [setup.controller] * 2, X, (0.0, 1.0), saveat=101, backend="numba"
+        )
+        for j, run in enumerate(runs):
+            cell = ds.isel(drag=i, position=j)
+            assert float(cell.t_end) == run.t_end
+            error = np.linalg.norm(run.position[-1] - run.reference[-1])
+            assert float(cell.final_position_error) == error
+    assert not np.array_equal(ds.final_tilt_deg.values[0], ds.final_tilt_deg.values[1])
 
 
 def test_a_worker_killed_mid_sweep_loses_no_run(cluster, spec_file, reference, tmp_path):

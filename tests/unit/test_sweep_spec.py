@@ -182,3 +182,28 @@ def test_the_example_spec_is_valid():
 
     plan = make_plan(load_spec(ROOT / "examples" / "basin.toml"))
     assert plan.runs >= 16
+
+
+def test_state_axes_move_the_initial_state():
+    from types import SimpleNamespace
+
+    import jax.numpy as jnp
+
+    from trirotor.model.rotation import quaternion_from_euler
+    from trirotor.sweeps.chunk import initial_states
+
+    offsets = [("position[1]", 0.5), ("rotor_speed[*]", 10.0), ("rotor_speed[2]", 1.0),
+               ("roll_deg", 30.0), ("velocity[2]", -1.0)]  # fmt: skip
+    text = BASE + "".join(
+        f'[[axes]]\nname = "a{i}"\nfield = "state.{f}"\nvalues = [{v}]\n'
+        for i, (f, v) in enumerate(offsets)
+    )
+    plan = make_plan(spec_from_toml(text))
+    x0 = np.arange(16.0)
+    hover = SimpleNamespace(attitude=np.array([0.1, -0.2]))
+    (X,) = initial_states(plan, [SimpleNamespace(x0=x0, hover=hover)], [(0, 0, 0, 0, 0)])
+    assert X[1] == 1.5 and X[5] == 4.0 and X[0] == 0.0
+    assert np.array_equal(X[13:], x0[13:] + np.array([10.0, 10.0, 11.0]))
+    # relaxed-hover starts 14 deg rolled and -14 deg pitched from the hover; the axis adds 30
+    eta = np.array([0.1, -0.2, 0.0]) + np.radians([14.0 + 30.0, -14.0, 0.0])
+    assert np.allclose(X[6:10], np.asarray(quaternion_from_euler(jnp.asarray(eta))), atol=1e-15)

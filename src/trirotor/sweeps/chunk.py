@@ -45,8 +45,8 @@ def initial_states(plan: Plan, setups: list[Setup], points: list[tuple[int, ...]
     """x0 of each run: its setup's initial state moved by the state axes at ``points`` (one
     index per state dimension)."""
     X = np.stack([s.x0 for s in setups])
-    tilt = np.tile(np.asarray(plan.scenario.data.get("initial", {}).get("tilt_deg", [0, 0, 0])),
-                   (len(X), 1)).astype(float)  # fmt: skip
+    base_tilt = plan.scenario.data.get("initial", {}).get("tilt_deg", [0.0, 0.0, 0.0])
+    tilt = np.tile(np.asarray(base_tilt, dtype=float), (len(X), 1))
     attitude = False
     dims = [d for d in plan.dims if d.is_state]
     for r, point in enumerate(points):
@@ -58,9 +58,7 @@ def initial_states(plan: Plan, setups: list[Setup], points: list[tuple[int, ...]
                 tilt[r, ("roll_deg", "pitch_deg", "yaw_deg").index(name)] += value
                 attitude = True
             elif name == "rotor_speed":
-                X[r, 13:] += (
-                    value if f.steps[1] == "*" else np.eye(len(X[r]) - 13)[f.steps[1]] * value
-                )
+                X[r, slice(13, None) if f.steps[1] == "*" else 13 + f.steps[1]] += value
             else:
                 X[r, (0 if name == "position" else 3) + f.steps[1]] += value
     if attitude:

@@ -95,6 +95,8 @@ def sweep(
     out = Path(out) if out is not None else Path(f"{spec.name}.zarr")
     if resume:
         store = SweepStore.resume(out, plan)
+        if store.done().all():
+            return open_sweep(out)
         setup = _warm_up(plan)
     else:
         setup = _warm_up(plan)
