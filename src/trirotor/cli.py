@@ -466,8 +466,8 @@ def sweep(
     except SweepError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(code=2) from None
-    except OSError as exc:
-        typer.echo(f"error: --scheduler {scheduler}: {exc}", err=True)
+    except OSError as exc:  # no scheduler at --scheduler, or the store cannot be written
+        typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(code=2) from None
     except KeyboardInterrupt:
         typer.echo(

@@ -186,7 +186,9 @@ def test_sigint_then_resume_gives_the_uninterrupted_store(cluster, spec_file, re
             assert proc.poll() is None, proc.communicate()
             time.sleep(0.01)
         proc.send_signal(signal.SIGINT)
+        signalled = time.monotonic()
         _, err = proc.communicate(timeout=60)
+        assert time.monotonic() - signalled < 10, "SIGINT is honoured promptly"
     finally:
         if proc.poll() is None:
             proc.kill()
