@@ -207,3 +207,11 @@ def test_state_axes_move_the_initial_state():
     # relaxed-hover starts 14 deg rolled and -14 deg pitched from the hover; the axis adds 30
     eta = np.array([0.1, -0.2, 0.0]) + np.radians([14.0 + 30.0, -14.0, 0.0])
     assert np.allclose(X[6:10], np.asarray(quaternion_from_euler(jnp.asarray(eta))), atol=1e-15)
+
+
+def test_the_docs_spec_is_valid():
+    import re
+
+    text = re.search(r"```toml\n(.+?)```", (ROOT / "docs" / "sweeps.md").read_text(), re.S)[1]
+    plan = make_plan(spec_from_toml(text))
+    assert [d.name for d in plan.dims] == ["drag", "inertia_error", "roll_deg"]
