@@ -16,7 +16,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from trirotor.command import DEBUG_ENV, ReportingGroup, set_debug
+from trirotor.command import DEBUG_ENV, ReportingGroup, interrupt_hint, set_debug
 from trirotor.files import check_output_file, check_output_folder
 from trirotor.jax_cache import enable_jax_cache
 from trirotor.model.airframe import Airframe, resolve_airframe
@@ -406,3 +406,45 @@ def bench(
         results, paths = runner.bench(out, quick=quick)
     Console().print(runner.to_markdown(results), markup=False, highlight=False)
     typer.echo(f"written {', '.join(str(p) for p in paths)}")
+
+
+@app.command()
+def sweep(
+    spec: Annotated[Path, typer.Argument(help="sweep spec TOML file (docs/sweeps.md)")],
+    out: Annotated[
+        Path | None, typer.Option(help="Zarr store; default NAME.zarr, NAME from the spec")
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="a Dask scheduler's address; default an embedded LocalCluster"),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="continue the store at --out: run only missing chunks")
+    ] = False,
+    workers: Annotated[
+        int | None, typer.Option(help="worker processes of the embedded LocalCluster")
+    ] = None,
+    plot: Annotated[
+        bool, typer.Option("--plot", help="then draw the basin map of two axes to STORE.png")
+    ] = False,
+) -> None:
+    """Run a parameter / initial-state sweep on Dask; each finished chunk is written to Zarr."""
+    from trirotor.sweeps import load_spec
+    from trirotor.sweeps import sweep as run_sweep
+
+    parsed = load_spec(spec)
+    store = out if out is not None else Path(f"{parsed.name}.zarr")
+    start = time.perf_counter()
+    hint = f"the finished chunks are in {store}; continue with: trirotor sweep {spec} --out "
+    with interrupt_hint(hint + f"{store} --resume"):
+        ds = run_sweep(
+            parsed, store, scheduler=scheduler, resume=resume, workers=workers, progress=True
+        )
+    runs = int(ds.attrs["runs"])
+    typer.echo(f"{runs} runs in {time.perf_counter() - start:.1f} s, written {store}")
+    if plot:
+        from trirotor.viz.plots import basin_map_figure
+
+        figure = basin_map_figure(ds)
+        figure.savefig(store.with_suffix(".png"), dpi=120)
+        typer.echo(f"written {store.with_suffix('.png')}")

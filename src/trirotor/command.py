@@ -12,12 +12,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
 import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import typer
@@ -26,17 +27,28 @@ from typer.core import TyperGroup
 from trirotor.errors import InputError
 from trirotor.files import remove_pending
 
-__all__ = ["DEBUG_ENV", "ReportingGroup", "set_debug"]
+__all__ = ["DEBUG_ENV", "ReportingGroup", "interrupt_hint", "set_debug"]
 
 DEBUG_ENV = "TRIROTOR_DEBUG"
 HINT = f"rerun with `trirotor --debug ...` or {DEBUG_ENV}=1 for the traceback"
 _debug = False
+_hints: list[str] = []
 
 
 def set_debug(on: bool) -> None:
     """Show tracebacks of internal errors (the ``--debug`` flag)."""
     global _debug
     _debug = on
+
+
+@contextlib.contextmanager
+def interrupt_hint(text: str) -> Iterator[None]:
+    """Within the block, an interrupt also prints ``text`` (e.g. how to resume the work)."""
+    _hints.append(text)
+    try:
+        yield
+    finally:
+        _hints.remove(text)
 
 
 def _debugging() -> bool:
@@ -84,6 +96,8 @@ def _on_signal(signum: int, frame: Any) -> None:
     remove_pending()
     name = signal.Signals(signum).name
     sys.stderr.write(f"error: interrupted ({name}); nothing half-written was left behind\n")
+    for hint in _hints:
+        sys.stderr.write(f"{hint}\n")
     sys.stderr.flush()
     os._exit(128 + signum)
 

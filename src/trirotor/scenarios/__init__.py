@@ -31,7 +31,7 @@ from trirotor.control.relaxed_hover import (
     stabilized_output_zeroing,
 )
 from trirotor.errors import InputError, check_number
-from trirotor.model.airframe import resolve_airframe
+from trirotor.model.airframe import Airframe, resolve_airframe
 from trirotor.model.conventions import REACTIONS, ROTOR_DRAGS, Conventions
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.rotation import quaternion_from_euler
@@ -175,11 +175,12 @@ class Scenario:
         setup = self.setup()
         return setup.model, setup.controller, setup.x0
 
-    def setup(self) -> Setup:
+    def setup(self, airframe: Airframe | None = None) -> Setup:
         """Plant, controller, initial state and, for the hover-stabilizing kinds, the design
-        (linearization and closed-loop spectrum)."""
+        (linearization and closed-loop spectrum); ``airframe`` replaces the scenario's own (a
+        sweep's parameter point)."""
         d = self.data
-        af = resolve_airframe(d["airframe"])
+        af = airframe if airframe is not None else resolve_airframe(d["airframe"])
         try:
             conventions = Conventions(
                 d.get("reaction", "physical"), d.get("rotor_drag", "absolute")
