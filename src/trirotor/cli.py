@@ -140,11 +140,23 @@ def analyze(
     reaction: ReactionArg = ReactionOption.physical,
     rotor_drag: RotorDragArg = RotorDragOption.absolute,
     as_json: JsonOption = False,
+    failed: Annotated[
+        str | None,
+        typer.Option(help="analyse the vehicle with these rotors stopped, e.g. 1,3 (1-based)"),
+    ] = None,
+    failures: Annotated[
+        str | None,
+        typer.Option(help="'all': a table over every single rotor, pair and triple failed"),
+    ] = None,
 ) -> None:
     """Equilibria, the Theorem 1/2 verdict, controllability, relative degree, zero dynamics."""
     from trirotor.analysis.report import analyze as run_analysis
 
     af = _load(airframe)
+    if failed is not None or failures is not None:
+        model = EulerModel(af, reaction=reaction.value, rotor_drag=rotor_drag.value)
+        _analyze_failures(model, failed, failures, as_json)
+        return
     report = run_analysis(EulerModel(af, reaction=reaction.value, rotor_drag=rotor_drag.value))
     data = report.to_dict()
     if as_json:
@@ -200,6 +212,63 @@ def analyze(
     for p in report.paper_comparison or []:
         table.add_row(p.equation, ("agrees" if p.agrees else f"differs: derived/paper = {p.ratio}"))
     console.print(table)
+
+
+def _analyze_failures(
+    model: EulerModel, failed: str | None, failures: str | None, as_json: bool
+) -> None:
+    """``analyze --failed`` / ``--failures all``: what flight remains (docs/failure.md)."""
+    from trirotor.analysis.failure import FailureError, analyze_failure, check_failed, failure_sets
+
+    n = model.n_inputs
+    try:
+        if failed is not None and failures is not None:
+            raise FailureError("--failed and --failures: give one of them")
+        if failures is not None:
+            if failures != "all":
+                raise FailureError(f"--failures: the only value is 'all', got {failures!r}")
+            sets = failure_sets(n)
+        else:
+            try:
+                numbers = [int(v) for v in str(failed).split(",")]
+            except ValueError:
+                raise FailureError(
+                    f"--failed: expected 1-based rotor numbers like 1,3, got {failed!r}"
+                ) from None
+            sets = [check_failed(n, numbers)]
+    except FailureError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(code=2) from None
+    results = [analyze_failure(model, s) for s in sets]
+    if as_json:
+        typer.echo(json.dumps([r.to_dict() for r in results], indent=2))
+        return
+    table = Table(title=f"rotor failures of {model.airframe.name!r} (failed rotors stopped)")
+    for column in ("failed", "at rest", "spinning", "Theorem 1/2", "LQR", "what remains"):
+        table.add_column(column)
+
+    def cell(h) -> str:
+        if not h.solves:
+            return "none"
+        e = h.equilibrium
+        spin = f"psi_dot {e.yaw_rate:.4g} rad/s, " if e.yaw_rate else ""
+        return (
+            f"{spin}margin {h.thrust_margin:+.3g} m g, |Omega|/hover {h.speed_ratio:.3g}, "
+            f"|tau|/hover {h.torque_ratio:.3g}, tilt {h.tilt:.3g} rad"
+            + (f", family dim {h.family_dimension}" if h.family_dimension else "")
+        )
+
+    for r in results:
+        lqr = "-" if r.controllability is None else ("stabilizable" if r.stabilizable else "NOT")
+        table.add_row(
+            ",".join(map(str, r.failed)),
+            cell(r.equilibrium),
+            cell(r.relaxed_hover),
+            r.verdict.verdict,
+            lqr,
+            r.summary,
+        )
+    Console(width=200).print(table)
 
 
 def _parse_override(text: str) -> tuple[str, object]:

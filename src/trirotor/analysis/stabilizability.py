@@ -9,6 +9,7 @@ and the tolerance are reported), and the directions that span E are named (x, y,
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import jax
@@ -44,19 +45,31 @@ class EquilibriumSet:
     """True if those coordinate directions span the whole tangent space."""
 
 
-def equilibrium_set(model: EulerModel, eq: Equilibrium, *, rtol: float = 1e-8) -> EquilibriumSet:
-    """Dimension and spanning directions of the equilibrium set at ``eq`` (a true equilibrium)."""
+def equilibrium_set(
+    model: EulerModel,
+    eq: Equilibrium,
+    *,
+    rtol: float = 1e-8,
+    inputs: Sequence[int] | None = None,
+) -> EquilibriumSet:
+    """Dimension and spanning directions of the equilibrium set at ``eq`` (a true equilibrium).
+
+    ``inputs``: the (0-based) inputs that are free; the others are held at ``eq.torques`` (a
+    failed rotor's zero torque). Default: all.
+    """
     af = model.airframe
+    keep = list(range(model.n_inputs)) if inputs is None else list(inputs)
     x, u = jnp.asarray(eq.euler_state), jnp.asarray(eq.torques)
     Jx, Ju = jax.jit(jax.jacfwd(model.F, argnums=(0, 1)))(x, u)
     sx, su = euler_scales(af, eq)
+    Ju, su = np.asarray(Ju)[:, keep], np.asarray(su)[keep]
     T = time_scale(af)[1]
     DF = (T / sx)[:, None] * np.hstack([np.asarray(Jx), np.asarray(Ju)]) * np.concatenate([sx, su])
     _, s, Vt = np.linalg.svd(DF)
     tol = rtol * float(s[0])
     rank = int(np.sum(s > tol))
     null = Vt[rank:].T  # orthonormal basis of the kernel (scaled variables)
-    variables = (*model.state_names, *model.input_names)
+    variables = (*model.state_names, *(model.input_names[i] for i in keep))
     directions = tuple(
         name
         for i, name in enumerate(variables)
@@ -89,15 +102,17 @@ def stabilizability(
     model: EulerModel | QuaternionModel,
     *,
     equilibrium: Equilibrium | None = None,
+    inputs: Sequence[int] | None = None,
 ) -> StabilizabilityVerdict:
     """Theorem 1/2 for any model: find an equilibrium, measure E, apply Ishikawa-Sampei.
 
     ``equilibrium``, if given, is used instead of searching; E is measured in the conventions it
-    was found in.
+    was found in. ``inputs``: the (0-based) inputs that are free, as for
+    :func:`equilibrium_set` (a vehicle with failed rotors); default all.
     """
     eq = equilibrium or find_equilibrium(model)
     airframe = model.airframe
-    m = airframe.n_rotors
+    m = airframe.n_rotors if inputs is None else len(inputs)
     if not eq.exists:
         return StabilizabilityVerdict(
             equilibrium=eq,
@@ -107,7 +122,7 @@ def stabilizability(
             verdict="not LAS: no equilibrium exists",
             reason=f"asymptotic stabilization needs an equilibrium; {eq.message}",
         )
-    E = equilibrium_set(EulerModel.from_conventions(airframe, eq.conventions), eq)
+    E = equilibrium_set(EulerModel.from_conventions(airframe, eq.conventions), eq, inputs=inputs)
     spanned = ", ".join(E.directions) + ("" if E.spanned_by_directions else " and others")
     if E.dimension == m:
         return StabilizabilityVerdict(

@@ -1,0 +1,96 @@
+"""What flight remains after rotor failures (analysis/failure.py), checked against hand physics:
+force and yaw balances, symmetry, Mueller and D'Andrea's spin axis, Du et al.'s hexarotor."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from trirotor import EulerModel, preset
+from trirotor.analysis.failure import analyze_failure
+from trirotor.cli import app
+from trirotor.model.rotation import rotation_matrix_from_quaternion
+
+
+@pytest.fixture(scope="module")
+def quad_one():
+    """Quadrotor, rotor 1 stopped (the analysis also stops rotor 3 where it must)."""
+    return analyze_failure(EulerModel(preset("quadrotor")), [1])
+
+
+def spin_is_along_gravity(hover) -> float:
+    """|omega x R^T e_z| / |omega| from the state itself."""
+    x = hover.equilibrium.quaternion_state
+    R = np.asarray(rotation_matrix_from_quaternion(x[6:10]))
+    omega = x[10:13]
+    return float(np.linalg.norm(np.cross(omega, R.T @ [0.0, 0.0, 1.0])) / np.linalg.norm(omega))
+
+
+def test_quadrotor_one_rotor_lost_needs_the_opposite_rotor_reversed(quad_one):
+    """Thrust along body z only: a fixed-position hover has body z vertical, and the moment
+    balance about the 2-4 diagonal forces F_3 = F_1, the failed rotor's windmilling thrust
+    (negative): no hover with rotors not reversing, none at rest (yaw cannot balance)."""
+    a = quad_one
+    assert not a.equilibrium.solves and not a.relaxed_hover.exists
+    h = a.relaxed_hover
+    assert h.solves and h.thrusts[2] < 0
+    np.testing.assert_allclose(h.thrusts[2], h.thrusts[0], rtol=1e-9)
+    np.testing.assert_allclose(h.thrusts[1], h.thrusts[3], rtol=1e-9)
+    assert a.verdict.verdict.startswith("not LAS")
+    assert "rotor(s) [3] reversed" in a.summary and "restores margin" in a.summary
+
+
+def test_stopping_the_opposite_rotor_restores_margin_spinning(quad_one):
+    """Mueller and D'Andrea's two-propeller solution: rotors 1 and 3 off, spin on 2 and 4."""
+    r = quad_one.restored
+    assert r is not None and r.failed == (1, 3)
+    h = r.flown
+    assert h is r.relaxed_hover and h.thrust_margin > 0.5 and r.stabilizable
+    af = preset("quadrotor")
+    x = h.equilibrium.quaternion_state
+    Omega, rate = x[13:], h.equilibrium.yaw_rate
+    # vertical force balance (all axes along body z, body z vertical)
+    np.testing.assert_allclose(h.thrusts.sum(), float(af.mass * af.gravity), rtol=1e-9)
+    # yaw balance with absolute rotor drag: d_r r + D_p sum (Omega_i + r) = 0
+    D_p, d_r = float(af.rotors[0].drag), float(af.body_drag[2, 2])
+    np.testing.assert_allclose(rate, -D_p * Omega.sum() / (d_r + 4 * D_p), rtol=1e-9)
+    # the stopped rotors rest in inertial space (zero torque, absolute drag) and push down
+    np.testing.assert_allclose(Omega[[0, 2]], -rate, rtol=1e-9)
+    assert np.all(
+        np.abs(h.equilibrium.torques[[0, 2]]) < 1e-12 * np.abs(h.equilibrium.torques).max()
+    )
+    assert spin_is_along_gravity(h) < 1e-12
+
+
+def test_cli_failed_json(quad_one):
+    result = CliRunner().invoke(app, ["analyze", "quadrotor", "--failed", "1,3", "--json"])
+    assert result.exit_code == 0, result.output
+    (data,) = json.loads(result.output)
+    assert data["failed"] == [1, 3] and data["working"] == [2, 4] and data["stabilizable"]
+    hover = data["relaxed_hover"]
+    assert hover["exists"] and hover["thrust_margin"] > 0.5
+    np.testing.assert_allclose(
+        hover["yaw_rate"], quad_one.restored.relaxed_hover.equilibrium.yaw_rate
+    )
+    np.testing.assert_allclose(hover["spin_axis_body"], [0, 0, 1], atol=1e-12)
+
+
+@pytest.mark.slow
+def test_hexarotor_one_rotor_lost():
+    """Alternating handedness (PNPNPN): with rotor 1 stopped a non-spinning hover remains only at
+    zero margin, rotor 4 (opposite) at zero thrust, as Du et al. 2015 find for this layout; a
+    spinning family (dimension 2) keeps a margin, whose best member is the max-min LP by hand:
+    F_2 = F_6 = 2t - F_1, F_3 = F_4 = F_5 = t with 7t = m g + F_1."""
+    af = preset("hexarotor")
+    a = analyze_failure(EulerModel(af), [1])
+    rest, spin = a.equilibrium, a.relaxed_hover
+    assert rest.exists and rest.zero_margin and rest.thrusts[3] < 1e-6 * rest.weight
+    assert "non-spinning hover exists only at zero margin (rotor(s) [4]" in a.summary
+    assert spin.exists and a.flown is spin and spin.family_dimension == 2 and a.stabilizable
+    mg = float(af.mass * af.gravity)
+    t = (mg + spin.thrusts[0]) / 7
+    np.testing.assert_allclose(spin.thrust_margin, t / mg, rtol=1e-6)
+    assert spin_is_along_gravity(spin) < 1e-12
