@@ -5,14 +5,16 @@ from __future__ import annotations
 
 import json
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from trirotor import EulerModel, preset
-from trirotor.analysis.failure import analyze_failure
+from trirotor import EulerModel, QuaternionModel, preset
+from trirotor.analysis.failure import FailureError, analyze_failure
 from trirotor.cli import app
-from trirotor.model.rotation import rotation_matrix_from_quaternion
+from trirotor.model.rotation import quaternion_from_euler, rotation_matrix_from_quaternion
+from trirotor.simulation import simulate
 
 
 @pytest.fixture(scope="module")
@@ -94,3 +96,60 @@ def test_hexarotor_one_rotor_lost():
     t = (mg + spin.thrusts[0]) / 7
     np.testing.assert_allclose(spin.thrust_margin, t / mg, rtol=1e-6)
     assert spin_is_along_gravity(spin) < 1e-12
+
+
+def test_recovery_design_stops_rotor_3_and_is_stable(quad_one):
+    from trirotor.control.recovery import recovery_hover
+
+    rec = recovery_hover(QuaternionModel(preset("quadrotor")), [1], analysis=quad_one)
+    assert rec.stopped == (1, 3) and rec.stable and rec.hover is quad_one.restored.relaxed_hover
+    K, u_star = np.asarray(rec.controller.K), np.asarray(rec.controller.u_star)
+    assert np.all(K[[0, 2]] == 0) and np.all(u_star[[0, 2]] == 0) and np.all(u_star[[1, 3]] != 0)
+
+
+def test_fault_and_supervisor_laws(quad_one):
+    """Nominal before t_f; rotor 1's torque zero (stopped) or held (stuck) from t_f; the
+    recovery law from t_f + d; both times are jumps the steps land on."""
+    from trirotor.control.recovery import Faulted, Supervisor, recovery_hover, stopped_motors
+    from trirotor.control.relaxed_hover import relaxed_hover
+
+    q = QuaternionModel(preset("quadrotor"))
+    nominal = relaxed_hover(q).controller
+    recovery = recovery_hover(q, [1], analysis=quad_one).controller
+    sup = Supervisor(
+        reference=nominal.reference, nominal=nominal, recovery=recovery, switch_time=0.55
+    )
+    stopped = Faulted(sup, stopped_motors(4, [1], 0.5))
+    stuck = Faulted(sup, stopped_motors(4, [1], 0.5, held=[1e-4, 0, 0, 0]))
+    x = jnp.asarray(relaxed_hover(q).equilibrium.quaternion_state).at[0].set(0.1)
+    before, nom, rec = stopped(0.49, x), nominal(0.52, x), recovery(0.6, x)
+    np.testing.assert_array_equal(before, nominal(0.49, x))
+    np.testing.assert_array_equal(stopped(0.52, x), nom.at[0].set(0.0))
+    np.testing.assert_array_equal(stuck(0.52, x), nom.at[0].set(1e-4))
+    np.testing.assert_array_equal(stopped(0.6, x), rec.at[0].set(0.0))
+    assert rec[0] == 0 and rec[2] == 0 and before[0] != 0
+    assert {0.5, 0.55} <= set(stopped.jump_times())
+    with pytest.raises(FailureError, match=r"valid rotors are 1\.\.4"):
+        stopped_motors(4, [5], 0.5)
+
+
+def test_recovery_law_holds_the_spinning_hover_near_it(quad_one):
+    """From the two-rotor spinning hover displaced by 0.1 m and tilted by 0.05 rad, the recovery
+    law on the full nonlinear model keeps the spin and holds position; rotors 2 and 4 never
+    reverse. (From the nominal hover, the transition is not solved: docs/failure.md.)"""
+    from trirotor.control.recovery import recovery_hover
+
+    q = QuaternionModel(preset("quadrotor"))
+    rec = recovery_hover(q, [1], analysis=quad_one)
+    eq = rec.hover.equilibrium
+    x0 = np.array(eq.quaternion_state)
+    x0[6:10] = quaternion_from_euler(jnp.array([0.05, 0.0, 0.0]))
+    x0[0] = 0.1
+    run = simulate(q, rec.controller, x0, (0.0, 5.0), saveat=251, rotor_margin=1e-12)
+    assert run.status == "completed", run.message
+    x = np.asarray(run.x)
+    assert np.linalg.norm(x[:, 0:3], axis=1).max() < 1.0
+    h = np.asarray(q.airframe.handedness)
+    assert (h[[1, 3]] * x[:, [14, 16]]).min() > 0.5 * np.abs(eq.rotor_speeds[1])
+    omega_world = np.linalg.norm(x[-1, 10:13])
+    np.testing.assert_allclose(omega_world, abs(eq.yaw_rate), rtol=1e-2)
