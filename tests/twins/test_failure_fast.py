@@ -1,0 +1,38 @@
+"""The fault, supervisor and recovery laws run on the numba backend as on JAX (one definition,
+traced): quadrotor hover, rotor 1 stopped at 0.5 s, switch at 0.55 s."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from trirotor import QuaternionModel, preset
+from trirotor.control.recovery import Faulted, Supervisor, recovery_hover, stopped_motors
+from trirotor.control.relaxed_hover import relaxed_hover
+from trirotor.simulation import simulate
+
+
+@pytest.mark.slow  # compiles a kernel module for the new law structure (90-180 s here)
+def test_faulted_supervisor_numba_equals_jax(kernel_cache):
+    q = QuaternionModel(preset("quadrotor"))
+    nominal = relaxed_hover(q)
+    recovery = recovery_hover(q, [1]).controller
+    sup = Supervisor(
+        reference=nominal.controller.reference,
+        nominal=nominal.controller,
+        recovery=recovery,
+        switch_time=jnp.asarray(0.55),
+    )
+    law = Faulted(sup, stopped_motors(4, [1], 0.5))
+    x0 = nominal.equilibrium.quaternion_state
+    runs = [
+        simulate(q, law, x0, (0.0, 0.6), saveat=61, rotor_margin=1e-12, backend=b)
+        for b in ("jax", "numba")
+    ]
+    assert [r.status for r in runs] == ["completed", "completed"]
+    a, b = (np.asarray(r.x) for r in runs)
+    assert np.abs(a[:, 13] - a[0, 13]).max() > 100.0  # rotor 1 did spin down
+    scale = np.abs(a).max(axis=0) + 1e-3
+    assert np.max(np.abs(a - b) / scale) < 1e-8
+    np.testing.assert_allclose(np.asarray(runs[1].u)[-1, [0, 2]], 0.0, atol=0)
