@@ -153,3 +153,14 @@ def test_recovery_law_holds_the_spinning_hover_near_it(quad_one):
     assert (h[[1, 3]] * x[:, [14, 16]]).min() > 0.5 * np.abs(eq.rotor_speeds[1])
     omega_world = np.linalg.norm(x[-1, 10:13])
     np.testing.assert_allclose(omega_world, abs(eq.yaw_rate), rtol=1e-2)
+
+
+@pytest.mark.slow
+def test_trirotor_one_rotor_lost_keeps_no_hover():
+    """The paper's trirotor with rotor 1 stopped has 2 inputs: no hover remains, at rest or
+    spinning, and the verdict says no equilibrium exists."""
+    a = analyze_failure(EulerModel(preset("paper")), [1])
+    assert not a.equilibrium.solves and not a.relaxed_hover.solves
+    assert a.equilibrium.equilibrium.residual > 0.1 and a.flown is None and a.restored is None
+    assert a.summary == "no hover remains, at rest or spinning"
+    assert a.verdict.verdict == "not LAS: no equilibrium exists" and a.verdict.n_inputs == 2
