@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import combinations
 from typing import Any, Literal
 
 import equinox as eqx
@@ -86,8 +87,6 @@ def check_failed(n_rotors: int, failed: Sequence[int]) -> tuple[int, ...]:
 
 def failure_sets(n_rotors: int, *, max_size: int = 3) -> list[tuple[int, ...]]:
     """Every single rotor, pair and (up to ``max_size``) larger set that leaves a rotor working."""
-    from itertools import combinations
-
     top = min(max_size, n_rotors - 1)
     return [c for k in range(1, top + 1) for c in combinations(range(1, n_rotors + 1), k)]
 

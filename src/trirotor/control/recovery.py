@@ -101,7 +101,7 @@ class Supervisor(Controller):
     reference: Reference
     nominal: Controller
     recovery: Controller
-    switch_time: Float[Array, ""]
+    switch_time: Float[Array, ""] = eqx.field(converter=jnp.asarray)
 
     def law(self, xp: Any, t: Any, x: Any, signals: Signals) -> Law:
         a = self.nominal.law(xp, t, x, signals)
