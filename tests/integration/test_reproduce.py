@@ -64,7 +64,8 @@ CLAIMS = (
 VERDICTS = {"confirmed", "refuted", "holds only for some parameters"}
 
 # Every test here reads the one `trirotor reproduce --quick` run of the report fixture (minutes).
-pytestmark = pytest.mark.slow
+# One worker runs the module (xdist_group), so its module fixture runs once.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("reproduce")]
 
 
 @pytest.fixture(scope="module")

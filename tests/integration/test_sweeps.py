@@ -30,7 +30,8 @@ from trirotor.sweeps import open_sweep, spec_from_toml
 
 ROOT = Path(__file__).resolve().parents[2]
 
-pytestmark = pytest.mark.slow
+# One worker runs the module (xdist_group), so its module fixture runs once.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("sweeps")]
 
 # 32 runs of 2 s in 16 chunks; rk4 at 20 us makes a chunk take ~0.2 s, so that a signal or a
 # killed worker lands mid-sweep.
