@@ -198,7 +198,7 @@ def _boom(spec):
 
 
 def test_internal_error_exits_1_with_a_hint(monkeypatch):
-    monkeypatch.setattr("trirotor.cli.resolve_airframe", _boom)
+    monkeypatch.setattr("trirotor.cli.analysis.resolve_airframe", _boom)
     result = runner.invoke(app, ["model", "paper"])
     assert result.exit_code == 1
     assert result.stderr.splitlines() == [

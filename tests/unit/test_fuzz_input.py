@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from tests.unit.test_plots import synthetic
 from trirotor import Airframe, preset
-from trirotor.cli import _parse_override
+from trirotor.cli.runs import _parse_override
 from trirotor.model.airframe import AirframeError, airframe_from_toml
 from trirotor.scenarios import _SCHEMA, Scenario, ScenarioError, load_scenario
 from trirotor.trajectory import Trajectory, TrajectoryFileError
