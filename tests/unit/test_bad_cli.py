@@ -214,9 +214,9 @@ def test_internal_error_exits_1_with_a_hint(monkeypatch):
 
 def test_debug_flag_prints_the_traceback_in_a_real_process():
     code = (
-        "import sys, trirotor.cli as c\n"
+        "import sys, trirotor.cli as c, trirotor.cli.analysis as a\n"
         "def boom(spec): raise RuntimeError('boom')\n"
-        "c.resolve_airframe = boom\n"
+        "a.resolve_airframe = boom\n"
         "c.app(sys.argv[1:])\n"
     )
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), str(ROOT)])}

@@ -7,12 +7,9 @@ such a vehicle never starts unnoticed.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from trirotor.model.airframe import Airframe
 
 __all__ = ["DegenerateAirframeWarning", "degeneracy", "wrench_map"]
 
@@ -21,15 +18,16 @@ class DegenerateAirframeWarning(UserWarning):
     """An airframe with a rotor that adds no independent thrust or moment (:func:`degeneracy`)."""
 
 
-def wrench_map(airframe: Airframe) -> np.ndarray:
-    """The thrust/moment map W (6 x n): column i is the force and moment about the centre of
-    mass of rotor i per unit Omega_i^2, k_i h_i [a_i; r_i x a_i]."""
+def wrench_map(airframe: Any) -> np.ndarray:
+    """The thrust/moment map W (6 x n) of an :class:`~trirotor.model.airframe.Airframe`:
+    column i is the force and moment about the centre of mass of rotor i per unit Omega_i^2,
+    k_i h_i [a_i; r_i x a_i]."""
     k = np.asarray(airframe.thrust_coefficients) * np.asarray(airframe.handedness)
     a, r = np.asarray(airframe.axes), np.asarray(airframe.positions)
     return (k[:, None] * np.hstack([a, np.cross(r, a)])).T
 
 
-def degeneracy(airframe: Airframe) -> str | None:
+def degeneracy(airframe: Any) -> str | None:
     """What makes the airframe degenerate, or None: a rotor with no thrust (a zero column of the
     thrust/moment map :func:`wrench_map`) or two rotors whose columns are parallel (the same
     place and axis, so they act as one). The message gives the map's rank."""
