@@ -87,10 +87,13 @@ def integrate(
 
 
 def without_thrust(airframe, *, drag: bool = True):
-    """The airframe with every thrust coefficient zero (and, with drag=False, no rotor drag)."""
+    """The airframe with every thrust coefficient zero (and, with drag=False, no rotor drag):
+    degenerate on purpose, so without the warning a degenerate airframe gives."""
     import dataclasses
+    import warnings
 
     from trirotor import Rotor
+    from trirotor.model.degeneracy import DegenerateAirframeWarning
 
     rotors = [
         Rotor(
@@ -103,7 +106,9 @@ def without_thrust(airframe, *, drag: bool = True):
         )
         for r in airframe.rotors
     ]
-    return dataclasses.replace(airframe, rotors=tuple(rotors))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DegenerateAirframeWarning)
+        return dataclasses.replace(airframe, rotors=tuple(rotors))
 
 
 @pytest.fixture

@@ -206,11 +206,13 @@ def test_fast_circles_lose_a_rotor(stable):
 
 
 @pytest.mark.slow
-def test_every_shipped_scenario_runs(tmp_path):
+def test_every_shipped_scenario_runs(tmp_path, kernel_cache):
     names = list_scenarios()
     assert {"h1-setpoint", "h2-spiral", "h3-circle", "h1-paper-airframe"} <= set(names)
     for name in names:
-        traj = load_scenario(name).with_overrides({"duration": 2.0, "saveat": 21}).run()
+        # the numba path: the run's kernels serve every scenario (a JAX run compiles each one)
+        sc = load_scenario(name).with_overrides({"duration": 2.0, "saveat": 21})
+        traj = sc.run(backend="numba")
         assert traj.t[0] == 0.0 and traj.t_end > 0.0
         assert traj.settings["scenario"] == name
     runner = CliRunner()
