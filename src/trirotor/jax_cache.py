@@ -1,9 +1,12 @@
 """JAX's persistent compilation cache for the ``trirotor`` command.
 
 A command's analyses and diffrax runs compile the same computations every time it runs; with the
-cache, a second run loads them from disk (``$TRIROTOR_JAX_CACHE_DIR``, default
-``~/.cache/trirotor/jax``; an empty value turns it off). The library itself leaves JAX's
-configuration alone: a program that imports trirotor opts in with :func:`enable_jax_cache`.
+cache, a second run loads them from disk. It is opt-in: set ``$TRIROTOR_JAX_CACHE_DIR`` to a
+folder. It is not on by default because jaxlib 0.9.2 logs two "Target machine feature ... is not
+supported on the host machine" errors for every executable it loads from the cache on this
+project's machines (tuning flags, prefer-no-gather/scatter, that its own compiler set), which
+would bury a command's output. The library itself leaves JAX's configuration alone: a program
+that imports trirotor opts in with :func:`enable_jax_cache`.
 """
 
 from __future__ import annotations
@@ -19,11 +22,9 @@ MIN_COMPILE_SECONDS = 0.2
 
 
 def jax_cache_dir() -> Path | None:
-    """``$TRIROTOR_JAX_CACHE_DIR`` (None if set empty), else ``~/.cache/trirotor/jax``."""
-    env = os.environ.get(JAX_CACHE_ENV)
-    if env is not None:
-        return Path(env) if env else None
-    return Path.home() / ".cache" / "trirotor" / "jax"
+    """``$TRIROTOR_JAX_CACHE_DIR``, or None (no cache) when it is unset or empty."""
+    env = os.environ.get(JAX_CACHE_ENV, "")
+    return Path(env) if env else None
 
 
 def enable_jax_cache(path: str | os.PathLike[str] | None = None) -> Path | None:

@@ -136,6 +136,7 @@ def test_batch_equals_single_runs(h2_spiral, rng):
         np.testing.assert_array_equal(run.x, single.x)
 
 
+@pytest.mark.slow
 def test_second_process_loads_the_cached_kernels(kernel_cache):
     from trirotor.simulation.fast import warm_up
 

@@ -9,6 +9,7 @@ import os
 import warnings
 from pathlib import Path
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 import xarray as xr
@@ -232,6 +233,15 @@ STATES = [
 def test_bad_initial_state(model, x0, match):
     with pytest.raises(InputError, match=match):
         prepare(model, x0, (0.0, 1.0), 11, {})
+
+
+def test_euler_model_refuses_the_singularity_when_called_directly():
+    """EulerModel.F, f and g on a state at theta = 90 deg: an error, not rates of 1e15."""
+    x = jnp.asarray(_with(EULER_HOVER, 7, np.pi / 2))
+    for call in (lambda: EULER.F(x, jnp.zeros(3)), lambda: EULER.f(x), lambda: EULER.g(x)):
+        with pytest.raises(InputError, match=r"x: theta = x\[7\] .*gimbal lock"):
+            call()
+    assert np.all(np.isfinite(np.asarray(EULER.F(jnp.asarray(EULER_HOVER), jnp.zeros(3)))))
 
 
 def test_euler_state_near_but_off_the_singularity_is_accepted():

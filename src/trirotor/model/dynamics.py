@@ -31,8 +31,10 @@ from typing import Any, Self
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
+from trirotor.errors import InputError
 from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.rotation import (
@@ -52,6 +54,7 @@ __all__ = [
     "Reaction",
     "RotorDrag",
     "RotorcraftModel",
+    "check_euler_state",
     "euler_state_from_quaternion_state",
     "quaternion_state_from_euler_state",
     "traced_affine",
@@ -182,10 +185,12 @@ class RotorcraftModel(eqx.Module):
 
     def f(self, x: Array) -> Array:
         """Drift vector field f(x) (paper Eq. 15 / 22)."""
+        self._check(x)
         return traced_affine(self, x)[0]
 
     def g(self, x: Array) -> Array:
         """Input matrix g(x), shape (n_states, n_inputs) (paper Eq. 15 / 22)."""
+        self._check(x)
         return traced_affine(self, x)[1]
 
     @abc.abstractmethod
@@ -274,6 +279,11 @@ class EulerModel(RotorcraftModel):
             *(f"Omega_{i + 1}" for i in range(self.n_inputs)),
         )
 
+    def _check(self, x: Array, u: Array | None = None) -> None:
+        super()._check(x, u)
+        if not isinstance(x, jax.core.Tracer):  # a number: refuse the singularity here
+            check_euler_state(x, "x")
+
     def _unpack(self, x: Array) -> tuple[Array, Array, Array, Array, Array]:
         eta, eta_dot = x[6:9], x[9:12]
         omega = body_rate_matrix(eta) @ eta_dot
@@ -291,6 +301,24 @@ class EulerModel(RotorcraftModel):
         f = jnp.concatenate([xi_dot, b.xi_ddot, eta_dot, eta_ddot, b.Omega_dot])
         g = jnp.concatenate([jnp.zeros((9, self.n_inputs)), W @ b.B_omega, b.B_Omega])
         return f, g
+
+
+EULER_THETA = 7
+"""theta's index in the Euler state [xi, xi_dot, phi, theta, psi, ...]."""
+EULER_COS_MIN = 1e-3
+"""An Euler state needs |cos(theta)| >= this (theta 0.06 deg away from +-90 deg)."""
+
+
+def check_euler_state(x: Any, field: str) -> None:
+    """Refuse Euler states (one, or rows of several) at the ZYX singularity theta = +-90 deg,
+    where the Euler rates are undefined (gimbal lock; Eq. 8 divides by cos(theta))."""
+    theta = np.atleast_2d(np.asarray(x, dtype=float))[:, EULER_THETA]
+    if np.any(np.abs(np.cos(theta)) < EULER_COS_MIN):
+        raise InputError(
+            f"{field}: theta = {field}[{EULER_THETA}] is within 0.06 deg of +-90 deg, the "
+            "singularity of ZYX Euler angles (gimbal lock: the Euler rates are undefined there); "
+            "give the state in quaternion form (QuaternionModel) instead"
+        )
 
 
 def quaternion_state_from_euler_state(x: Float[Array, " m"]) -> Float[Array, " m+1"]:

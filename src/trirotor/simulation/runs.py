@@ -26,7 +26,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from trirotor.errors import InputError, check_number
-from trirotor.model.dynamics import EulerModel, QuaternionModel, quaternion_state_from_euler_state
+from trirotor.model.dynamics import (
+    EulerModel,
+    QuaternionModel,
+    check_euler_state,
+    quaternion_state_from_euler_state,
+)
 from trirotor.trajectory import Trajectory
 
 __all__ = [
@@ -47,10 +52,6 @@ EVENTS = ("alpha_singular", "non_finite", "divergence")
 STATUSES = ("completed", *EVENTS, "max_steps")
 """Trajectory.status, by the numba kernels' status code."""
 BACKENDS = ("jax", "numba")
-EULER_THETA = 7
-"""theta's index in the Euler state [xi, xi_dot, phi, theta, psi, ...]."""
-EULER_COS_MIN = 1e-3
-"""An Euler initial state needs |cos(theta)| >= this (theta 0.06 deg away from +-90 deg)."""
 LONG_RUN_SECONDS = 1e4
 """Adaptive runs longer than this (simulated seconds) warn before they start."""
 LONG_RUN_STEPS = 1e7
@@ -141,7 +142,7 @@ def prepare(
     x0 = _array(x0, "x0")
     if isinstance(model, EulerModel):
         _check_shape(x0, model.n_states)
-        _check_euler(x0)
+        check_euler_state(x0, "x0")
         plant = model.quaternion()
         x0 = np.asarray(jax.vmap(quaternion_state_from_euler_state)(jnp.atleast_2d(x0))).reshape(
             (*x0.shape[:-1], x0.shape[-1] + 1)
@@ -186,17 +187,6 @@ def _array(value: Any, field: str) -> np.ndarray:
 def _check_shape(x0: np.ndarray, n: int) -> None:
     if x0.ndim not in (1, 2) or x0.shape[-1] != n:
         raise InputError(f"x0: expected shape ({n},) or (N, {n}), got {x0.shape}")
-
-
-def _check_euler(x0: np.ndarray) -> None:
-    """An Euler state must keep away from the ZYX singularity theta = +-90 deg (gimbal lock)."""
-    theta = np.atleast_2d(x0)[:, EULER_THETA]
-    if np.any(np.abs(np.cos(theta)) < EULER_COS_MIN):
-        raise InputError(
-            f"x0: theta = x0[{EULER_THETA}] is within 0.06 deg of +-90 deg, the singularity of "
-            "ZYX Euler angles (gimbal lock: the Euler rates are undefined there); give the state "
-            "in quaternion form (QuaternionModel) instead"
-        )
 
 
 def _save_times(saveat: Any, t0: float, t1: float) -> np.ndarray:
