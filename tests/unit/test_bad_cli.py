@@ -168,8 +168,9 @@ def read_only(files, tmp_path_factory) -> dict[str, tuple[int, str]]:
     cases = [_args(p.values[0], names) for p in READ_ONLY]
     command = [sys.executable, "-c", _READ_ONLY_RUN, json.dumps(cases)]
     if os.geteuid() == 0:
-        if shutil.which("setpriv") is None:
-            pytest.skip("root may write into a read-only folder, and setpriv is missing")
+        assert shutil.which("setpriv"), (
+            "root writes into a 0555 folder: util-linux's setpriv is needed"
+        )
         command = ["setpriv", "--bounding-set", "-dac_override,-dac_read_search", "--", *command]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), str(ROOT)])}
     done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=120, check=True)

@@ -113,23 +113,22 @@ def stabilizability(
     eq = equilibrium or find_equilibrium(model)
     airframe = model.airframe
     m = airframe.n_rotors if inputs is None else len(inputs)
-    if not eq.exists and not eq.proven:
-        return StabilizabilityVerdict(
-            equilibrium=eq,
-            equilibrium_set=None,
-            n_inputs=m,
-            necessary_condition_holds=False,
-            verdict="undecided: the equilibrium search did not converge",
-            reason=f"no equilibrium was found to test the necessary condition; {eq.message}",
-        )
     if not eq.exists:
+        verdict, reason = (
+            ("not LAS: no equilibrium exists", "asymptotic stabilization needs an equilibrium")
+            if eq.proven
+            else (
+                "undecided: the equilibrium search did not converge",
+                "no equilibrium was found to test the necessary condition",
+            )
+        )
         return StabilizabilityVerdict(
             equilibrium=eq,
             equilibrium_set=None,
             n_inputs=m,
             necessary_condition_holds=False,
-            verdict="not LAS: no equilibrium exists",
-            reason=f"asymptotic stabilization needs an equilibrium; {eq.message}",
+            verdict=verdict,
+            reason=f"{reason}; {eq.message}",
         )
     E = equilibrium_set(EulerModel.from_conventions(airframe, eq.conventions), eq, inputs=inputs)
     spanned = ", ".join(E.directions) + ("" if E.spanned_by_directions else " and others")
