@@ -1,5 +1,6 @@
 """The order that steps onto the closed loop's jumps buy (trirotor.simulation.steps), measured by
-simulating (moved out of tests/unit/test_steps.py, which checks the placement itself).
+simulating, and the fixed grid against diffrax's own constant steps (moved out of
+tests/unit/test_steps.py, which checks the placement itself).
 
 A Runge-Kutta step whose stages straddle a jump of the vector field is first-order accurate
 there; stepping onto the jump from the left restores the method's order. The order is measured
@@ -11,6 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import diffrax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -19,6 +21,7 @@ from trirotor import QuaternionModel, preset
 from trirotor.analysis.equilibria import find_relative_equilibrium
 from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate
+from trirotor.simulation.steps import fixed_step_grid
 
 
 def _orders(finals):
@@ -65,3 +68,27 @@ def test_user_jump_times_restore_the_order_of_a_discontinuous_controller():
 
     assert orders(jump_times=(0.5,))[0] > 3.5
     assert orders()[0] < 1.5
+
+
+@pytest.mark.parametrize(
+    ("t0", "t1", "dt"), [(0.0, 1.0, 1e-3), (0.3, 2.05, 0.07), (0.0, 7.0, 1e-3)]
+)
+def test_grid_without_jumps_is_diffrax_constant_step_size(t0, t1, dt):
+    n = math.ceil((t1 - t0) / dt) + 1
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(lambda t, y, args: -y),
+        diffrax.Euler(),
+        t0=t0,
+        t1=t1,
+        dt0=dt,
+        y0=jnp.asarray(1.0),
+        saveat=diffrax.SaveAt(t0=True, steps=True),
+        stepsize_controller=diffrax.ConstantStepSize(),
+        max_steps=n,
+    )
+    ts = np.asarray(sol.ts)
+    ts = ts[np.isfinite(ts)]
+    grid = fixed_step_grid(t0, t1, dt)
+    assert len(grid) == len(ts) and grid[-1] == ts[-1] == t1
+    # the same formula, t0 + (t1 - t0) (k / N); XLA's compiled arithmetic differs by <= 2 ulp
+    np.testing.assert_array_less(np.abs(grid - ts), 2.5 * np.spacing(grid))

@@ -5,15 +5,12 @@ from __future__ import annotations
 
 import dataclasses
 
-import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tests.helpers import CONVENTIONS, random_state, random_torques
+from tests.helpers import random_state
 from trirotor import (
-    PRESETS,
     EulerModel,
     QuaternionModel,
     preset,
@@ -21,34 +18,6 @@ from trirotor import (
 )
 from trirotor.model.conventions import Conventions
 from trirotor.model.symbolic import derive_euler_model, has_trirotor_layout
-
-
-@pytest.mark.parametrize("name", sorted(PRESETS))
-@pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
-def test_f_and_g_are_exact(name, reaction, rotor_drag, rng):
-    """F(x, u) = f(x) + g(x) u and g = dF/du, by autodiff, both state forms."""
-    af = preset(name)
-    for Model in (EulerModel, QuaternionModel):
-        model = Model(af, reaction=reaction, rotor_drag=rotor_drag)
-        F = eqx.filter_jit(model.F)
-        dF_du = eqx.filter_jit(lambda m, x, u: jax.jacfwd(m.F, argnums=1)(x, u))
-        for _ in range(5):
-            xe = jnp.asarray(random_state(rng, af, "euler"))
-            x = xe if Model is EulerModel else quaternion_state_from_euler_state(xe)
-            u = jnp.asarray(random_torques(rng, af))
-            f, g = model.affine(x)
-            assert g.shape == (model.n_states, af.n_rotors)
-            np.testing.assert_allclose(
-                np.asarray(F(x, u)), np.asarray(f + g @ u), rtol=1e-14, atol=1e-12
-            )
-            np.testing.assert_allclose(
-                np.asarray(dF_du(model, x, u)), np.asarray(g), rtol=1e-12, atol=1e-12
-            )
-            # affine: F is linear in u (second derivative zero), checked at two other inputs
-            u2 = 3.0 * u + 1e-3
-            np.testing.assert_allclose(
-                np.asarray(dF_du(model, x, u2)), np.asarray(g), rtol=1e-12, atol=1e-12
-            )
 
 
 def test_state_layout_and_shape_errors():

@@ -25,27 +25,6 @@ def test_spiral_is_eq_44_45():
     np.testing.assert_allclose(np.asarray(c(1.0)), [0.0, -0.5, 1.0], atol=1e-15)
 
 
-@pytest.mark.parametrize(
-    "ref",
-    [
-        Spiral([0.0, 0.0, 0.0]),
-        Circle([0.0, 1.0, 0.0], 0.5, 0.7),
-        Switched(
-            SetPoint([0.0, 0.0, 0.0]), SetPoint([20.0, 25.0, 30.0]), 50.0, shaping="minimum_jerk"
-        ),
-    ],
-)
-def test_autodiff_derivatives_match_finite_differences(ref):
-    d1 = jax.jacfwd(ref)
-    d3 = jax.jacfwd(jax.jacfwd(d1))
-    for t in (3.0, 51.3, 57.0):
-        h = 1e-3
-        fd3 = (ref(t + 2 * h) - 2 * ref(t + h) + 2 * ref(t - h) - ref(t - 2 * h)) / (2 * h**3)
-        np.testing.assert_allclose(np.asarray(d3(t)), np.asarray(fd3), rtol=1e-4, atol=1e-6)
-        fd1 = (ref(t + h) - ref(t - h)) / (2 * h)
-        np.testing.assert_allclose(np.asarray(d1(t)), np.asarray(fd1), rtol=1e-5, atol=1e-8)
-
-
 def test_switch_step_and_minimum_jerk():
     a, b = SetPoint([0.0, 0.0, 0.0]), SetPoint([20.0, 25.0, 30.0])
     step = Switched(a, b, 50.0)

@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import math
 
-import diffrax
 import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -20,30 +18,6 @@ from trirotor.control import Circle, SetPoint, Spiral, Switched
 from trirotor.control.base import Controller, Law
 from trirotor.control.references import Reference
 from trirotor.simulation.steps import closed_loop_jumps, fixed_step_grid
-
-
-@pytest.mark.parametrize(
-    ("t0", "t1", "dt"), [(0.0, 1.0, 1e-3), (0.3, 2.05, 0.07), (0.0, 7.0, 1e-3)]
-)
-def test_grid_without_jumps_is_diffrax_constant_step_size(t0, t1, dt):
-    n = math.ceil((t1 - t0) / dt) + 1
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(lambda t, y, args: -y),
-        diffrax.Euler(),
-        t0=t0,
-        t1=t1,
-        dt0=dt,
-        y0=jnp.asarray(1.0),
-        saveat=diffrax.SaveAt(t0=True, steps=True),
-        stepsize_controller=diffrax.ConstantStepSize(),
-        max_steps=n,
-    )
-    ts = np.asarray(sol.ts)
-    ts = ts[np.isfinite(ts)]
-    grid = fixed_step_grid(t0, t1, dt)
-    assert len(grid) == len(ts) and grid[-1] == ts[-1] == t1
-    # the same formula, t0 + (t1 - t0) (k / N); XLA's compiled arithmetic differs by <= 2 ulp
-    np.testing.assert_array_less(np.abs(grid - ts), 2.5 * np.spacing(grid))
 
 
 def test_grid_steps_onto_each_jump_from_the_left():
