@@ -5,6 +5,7 @@ compiles a kernel or runs a simulation."""
 from __future__ import annotations
 
 import hashlib
+import re
 from pathlib import Path
 
 import numpy as np
@@ -93,6 +94,17 @@ def test_an_off_diagonal_entry_keeps_the_matrix_symmetric():
     assert float(airframe.inertia[0, 1]) == float(airframe.inertia[1, 0]) == 1e-5
 
 
+def test_a_matrix_star_sets_the_diagonal():
+    text = BASE + '[[axes]]\nfield = "airframe.body_drag[*]"\nvalues = [1e-2]\n'
+    text += '[[axes]]\nfields = ["airframe.inertia[*]"]\n' + RANDOM + "0.2\n"
+    plan = make_plan(spec_from_toml(text))
+    j = plan.dims[1].values[2, 0]
+    assert abs(j / 5e-4 - 1) <= 0.2  # drawn about the paper preset's J_r = 5e-4 I
+    _, airframe = plan.point((0, 2))
+    assert np.array_equal(np.asarray(airframe.body_drag), 1e-2 * np.eye(3))
+    assert np.array_equal(np.asarray(airframe.inertia), j * np.eye(3))
+
+
 def test_scenario_keys_are_swept_through_the_scenario():
     spec = spec_from_toml(BASE + '[[axes]]\nfield = "controller.max_error"\nvalues = [2.0, 4.0]\n')
     plan = make_plan(spec)
@@ -105,8 +117,8 @@ def axis(text: str) -> str:
 
 
 MASS = 'field = "airframe.mass"\n'
-ONE = axis(MASS + "values = [0.1]")
 RANDOM = "samples = 4\nseed = 0\nrelative = "
+ONE = axis(MASS + "values = [0.1]")
 
 
 @pytest.mark.parametrize(
@@ -130,6 +142,15 @@ RANDOM = "samples = 4\nseed = 0\nrelative = "
         (ONE + '[metrics]\nkeep = ["tilt"]\n', r"unknown metric\(s\) \['tilt'\]"),
         (ONE + "[metrics]\ntrajectory_samples = 7\n", "do not divide"),
         (ONE + "[[axes]]\n" + MASS + "values = [0.2]\n", "'mass' is also axes"),
+        (axis("fields = []\n" + RANDOM + "0.1"), r"fields: a random axis needs at least one"),
+        (
+            axis('fields = ["airframe.mass"]\nsamples = 0\nseed = 0\nrelative = 0.1'),
+            r"axes\[0\].samples: must be >= 1",
+        ),
+        (
+            axis('field = "airframe.inertia[*][0]"\nvalues = [1e-4]'),
+            r"airframe.inertia takes \[i\]\[j\] or \[\*\] \(the diagonal\)",
+        ),
     ],
 )
 def test_a_bad_spec_is_refused_naming_the_field(text, message):
@@ -177,6 +198,35 @@ def test_a_store_refuses_another_spec_and_is_left_as_it_was(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.zarr"]  # no temporary left
 
 
+def _cli(*args: str):
+    return CliRunner().invoke(app, ["sweep", *map(str, args)])
+
+
+def test_the_cli_refuses_another_spec_s_store_and_leaves_it_as_it_was(tmp_path):
+    """Another spec, a bad spec, or no --resume, against a store: one line naming what is
+    wrong, exit 2, before any work (nothing compiles), and not a byte of the store changes."""
+    store = SweepStore.create(tmp_path / "s.zarr", make_plan(spec_from_toml(BASE + AXES)), 16)
+    before = _tree(store.path)
+    other, bad, same = tmp_path / "other.toml", tmp_path / "bad.toml", tmp_path / "same.toml"
+    other.write_text((BASE + AXES).replace("num = 3", "num = 5"))
+    bad.write_text((BASE + AXES).replace('"state.roll_deg"', '"state.roll"'))
+    same.write_text(BASE + AXES)
+    for args, message in [
+        ((other, "--out", store.path, "--resume"),
+         r"s.zarr: the spec differs from the store's: axes\[0\].num: 3 in the store, 5 now"),
+        ((bad, "--out", store.path, "--resume"), r"axes\[0\].field: state.roll: unknown state"),
+        ((same, "--out", store.path), "s.zarr: exists; resume it"),
+        ((same, "--out", store.path, "--resume", "--workers", "-1"), "workers: -1; give >= 1"),
+        ((same, "--scheduler", "tcp://127.0.0.1:1", "--workers", "0"), "workers: 0; give >= 1"),
+    ]:  # fmt: skip
+        result = _cli(*args)
+        assert result.exit_code == 2, result.output
+        lines = result.output.strip().splitlines()
+        assert len(lines) == 1 and re.match(f"error: .*{message}", lines[0]), lines
+    assert _tree(store.path) == before
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".zarr") == ["s.zarr"]
+
+
 def test_the_example_spec_is_valid():
     from trirotor.sweeps import load_spec
 
@@ -210,8 +260,6 @@ def test_state_axes_move_the_initial_state():
 
 
 def test_the_docs_spec_is_valid():
-    import re
-
     text = re.search(r"```toml\n(.+?)```", (ROOT / "docs" / "sweeps.md").read_text(), re.S)[1]
     plan = make_plan(spec_from_toml(text))
     assert [d.name for d in plan.dims] == ["drag", "inertia_error", "roll_deg"]

@@ -14,7 +14,7 @@ from rich.table import Table
 
 from trirotor.cli._app import app
 from trirotor.command import interrupt_hint
-from trirotor.files import check_output_file, check_output_folder
+from trirotor.files import check_output_file, check_output_folder, temporary_file
 from trirotor.model.airframe import resolve_airframe
 
 
@@ -128,10 +128,17 @@ def sweep(
         bool, typer.Option("--resume", help="continue the store at --out: run only missing chunks")
     ] = False,
     workers: Annotated[
-        int | None, typer.Option(help="worker processes of the embedded LocalCluster")
+        int | None,
+        typer.Option(help="worker processes of the embedded LocalCluster; 0: no cluster, here"),
     ] = None,
     plot: Annotated[
-        bool, typer.Option("--plot", help="then draw the basin map of two axes to STORE.png")
+        bool,
+        typer.Option(
+            "--plot",
+            help="then draw STORE.png: a basin map (two state axes), a parameter map with the "
+            "analytic stability boundary (two parameter axes) or Monte Carlo histograms (a "
+            "random axis)",
+        ),
     ] = False,
 ) -> None:
     """Run a parameter / initial-state sweep on Dask; each finished chunk is written to Zarr."""
@@ -140,6 +147,7 @@ def sweep(
 
     parsed = load_spec(spec)
     store = out if out is not None else Path(f"{parsed.name}.zarr")
+    picture = check_output_file(store.with_suffix(".png"), "--plot") if plot else None
     start = time.perf_counter()
     hint = f"the finished chunks are in {store}; continue with: trirotor sweep {spec} --out "
     with interrupt_hint(hint + f"{store} --resume"):
@@ -148,9 +156,10 @@ def sweep(
         )
     runs = int(ds.attrs["runs"])
     typer.echo(f"{runs} runs in {time.perf_counter() - start:.1f} s, written {store}")
-    if plot:
-        from trirotor.viz.plots import basin_map_figure
+    if picture is not None:
+        from trirotor.viz.plots import sweep_figure
 
-        figure = basin_map_figure(ds)
-        figure.savefig(store.with_suffix(".png"), dpi=120)
-        typer.echo(f"written {store.with_suffix('.png')}")
+        figure = sweep_figure(ds)
+        with temporary_file(picture) as tmp:
+            figure.savefig(tmp, dpi=120, format="png")
+        typer.echo(f"written {picture}")

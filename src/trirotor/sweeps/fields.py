@@ -4,8 +4,9 @@ Three namespaces:
 
 - ``airframe.<path>``: a number of the airframe's TOML schema (:meth:`Airframe.to_dict`), e.g.
   ``airframe.mass``, ``airframe.inertia[0][0]`` (an off-diagonal entry sets both (i, j) and
-  (j, i): the matrix stays symmetric), ``airframe.rotors[1].drag``, ``airframe.rotors[*].drag``
-  (every rotor);
+  (j, i): the matrix stays symmetric), ``airframe.body_drag[*]`` (every diagonal entry: D_r = d_r I
+  for an isotropic airframe), ``airframe.rotors[1].drag``, ``airframe.rotors[*].drag`` (every
+  rotor);
 - ``state.<name>``: an offset of the initial state from the scenario's: ``roll_deg``,
   ``pitch_deg``, ``yaw_deg`` (added to the scenario's ``initial.tilt_deg`` about the hover
   attitude), ``position[i]`` and ``velocity[i]`` (m, m/s), ``rotor_speed[k]`` or
@@ -104,7 +105,14 @@ def parse_field(path: str, airframe: dict[str, Any], scenario: dict[str, Any]) -
     return Field(path, "scenario", steps)
 
 
+_MATRICES = ("inertia", "body_drag")
+
+
 def _check_airframe(path: str, steps: tuple[str | int, ...], data: Any) -> None:
+    if steps[0] in _MATRICES and "*" in steps:
+        if steps[1:] == ("*",):
+            return  # the diagonal
+        raise SweepError(f"{path}: airframe.{steps[0]} takes [i][j] or [*] (the diagonal)")
     node = data
     for i, step in enumerate(steps):
         where = "airframe" + "".join(
@@ -150,8 +158,8 @@ def _check_state(path: str, steps: tuple[str | int, ...], n_rotors: int) -> None
 
 
 def set_airframe(data: dict[str, Any], steps: tuple[str | int, ...], value: float) -> None:
-    """Set the airframe dict's number at ``steps`` (``*``: every rotor; a matrix stays
-    symmetric)."""
+    """Set the airframe dict's number at ``steps`` (``rotors[*]``: every rotor, ``inertia[*]``:
+    every diagonal entry; a matrix stays symmetric)."""
     if steps[0] == "rotors" and steps[1] == "*":
         for rotor in data["rotors"]:
             set_airframe(rotor, steps[2:], value)
@@ -159,7 +167,11 @@ def set_airframe(data: dict[str, Any], steps: tuple[str | int, ...], value: floa
     if steps[0] == "rotors":
         set_airframe(data["rotors"][steps[1]], steps[2:], value)
         return
-    if len(steps) == 3 and steps[0] in ("inertia", "body_drag"):
+    if len(steps) == 2 and steps[0] in _MATRICES:
+        for i in range(len(data[steps[0]])):
+            data[steps[0]][i][i] = value
+        return
+    if len(steps) == 3 and steps[0] in _MATRICES:
         i, j = steps[1], steps[2]
         data[steps[0]][i][j] = value
         data[steps[0]][j][i] = value
@@ -171,7 +183,10 @@ def set_airframe(data: dict[str, Any], steps: tuple[str | int, ...], value: floa
 
 
 def get_number(data: Any, steps: tuple[str | int, ...]) -> Any:
-    """The number at ``steps`` (``*``: the first), or None where the data has no value."""
+    """The number at ``steps`` (``*``: the first; a matrix's ``[*]``: its first diagonal entry),
+    or None where the data has no value."""
+    if len(steps) == 2 and steps[0] in _MATRICES and steps[1] == "*" and isinstance(data, dict):
+        steps = (steps[0], 0, 0)
     node = data
     for step in steps:
         if isinstance(node, dict) and isinstance(step, str) and step in node:

@@ -3,8 +3,9 @@
 - ``status``: the run's status code (index into :data:`trirotor.simulation.runs.STATUSES`;
   the stored variable says which is which) and ``t_end``, the time it stopped;
 - ``final_position_error`` (m): |xi - r| at the end;
-- ``final_tilt_deg``, ``max_tilt_deg``: the tilt from the hover attitude
-  (:func:`~trirotor.control.relaxed_hover.tilt_from_hover`) at the end and its largest value;
+- ``initial_tilt_deg``, ``final_tilt_deg``, ``max_tilt_deg``: the tilt from the hover attitude
+  (:func:`~trirotor.control.relaxed_hover.tilt_from_hover`) at the start, at the end and its
+  largest value;
 - ``rotor_speed_margin``: the smallest rotor speed over the run divided by the largest initial
   one, the quantity the ``alpha_singular`` event compares with ``rotor_margin``;
 - ``settling_time`` (s): from when on the position error stays within ``settle_position`` and
@@ -82,6 +83,7 @@ def run_metrics(
     values: dict[str, np.ndarray] = {
         "status": np.array([STATUSES.index(r.status) for r in runs], dtype=np.int8),
         "t_end": np.array([r.t_end for r in runs]),
+        "initial_tilt_deg": np.array([t[0] for t in tilts]),
         "final_tilt_deg": final_tilt,
         "max_tilt_deg": np.array([t.max() for t in tilts]),
         "outcome": np.where(completed, np.where(final_tilt < metrics.upright_deg, 0, 1), 2).astype(

@@ -66,6 +66,39 @@ def _dashboard(client: Client) -> str:
     return client.dashboard_link if "dashboard" in services else "none"
 
 
+Results = Iterator[tuple[tuple[int, ...], dict[str, np.ndarray]]]
+
+
+@contextlib.contextmanager
+def _on_dask(
+    plan: Plan, chunks: list[tuple[int, ...]], base: Setup | None, scheduler: str | None,
+    workers: int | None,
+) -> Iterator[tuple[str, Results]]:  # fmt: skip
+    """The chunks as Dask tasks: (the dashboard's address, each finished chunk's metrics)."""
+    with _client(scheduler, workers) as client:
+        prefix = f"trirotor-sweep-{plan.token}"
+        plan_future = client.submit(_identity, plan, key=f"{prefix}-plan")
+        base_future = client.submit(_identity, base, key=f"{prefix}-setup")
+        futures = {
+            client.submit(
+                run_chunk, plan_future, c, base_future, key=f"{prefix}-{'-'.join(map(str, c))}"
+            ): c
+            for c in chunks
+        }
+        try:
+            yield _dashboard(client), ((futures[f], f.result()) for f in as_completed(futures))
+        finally:
+            client.cancel(list(futures))
+
+
+@contextlib.contextmanager
+def _in_process(
+    plan: Plan, chunks: list[tuple[int, ...]], base: Setup | None
+) -> Iterator[tuple[str, Results]]:
+    """The chunks one after the other in this process (the batch kernel uses every core)."""
+    yield "none: in this process", ((c, run_chunk(plan, c, base)) for c in chunks)
+
+
 def sweep(
     spec: SweepSpec | str | os.PathLike[str],
     out: str | os.PathLike[str] | None = None,
@@ -84,11 +117,18 @@ def sweep(
             127.0.0.1 with ``workers`` single-threaded worker processes.
         resume: continue the store at ``out``: only the chunks it lacks are run; a store of
             another spec is refused, naming the difference, and left as it is.
+        workers: 0 runs the chunks in this process, no cluster (the numba batch kernel uses
+            every core; what ``trirotor reproduce`` does).
         progress: a progress bar (runs done, runs per second, the dashboard's address).
 
     Raises:
         SweepError: the spec or the store is invalid (nothing is run or written).
     """
+    if workers is not None and (workers < 0 or (workers == 0 and scheduler is not None)):
+        raise SweepError(
+            f"workers: {workers}; give >= 1 worker processes for the embedded LocalCluster, or "
+            "0 (no cluster: the chunks run in this process) without a scheduler"
+        )
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
     plan = make_plan(spec)
@@ -99,32 +139,26 @@ def sweep(
             return open_sweep(out)
         setup = _warm_up(plan)
     else:
+        SweepStore.check_new(out)  # before the warm-up's compile
         setup = _warm_up(plan)
         store = SweepStore.create(out, plan, n_states=len(setup.x0))
     chunks = [c for c, done in zip(plan.chunks(), store.done().ravel(), strict=True) if not done]
     sizes = {c: int(np.prod([s.stop - s.start for s in plan.region(c)])) for c in chunks}
-    with _client(scheduler, workers) as client:
-        prefix = f"trirotor-sweep-{plan.token}"
-        plan_future = client.submit(_identity, plan, key=f"{prefix}-plan")
-        base = None if plan.parameter_dims else setup
-        base_future = client.submit(_identity, base, key=f"{prefix}-setup")
-        futures = {
-            client.submit(
-                run_chunk, plan_future, c, base_future, key=f"{prefix}-{'-'.join(map(str, c))}"
-            ): c
-            for c in chunks
-        }
+    base = None if plan.parameter_dims else setup
+    runner = (
+        _in_process(plan, chunks, base)
+        if workers == 0
+        else _on_dask(plan, chunks, base, scheduler, workers)
+    )
+    with runner as (dashboard, results):
         bar = tqdm(
             total=plan.runs, initial=plan.runs - sum(sizes.values()), unit="run",
-            desc=f"{spec.name} (dashboard {_dashboard(client)})", disable=not progress,
-            smoothing=0.1,
+            desc=f"{spec.name} (dashboard {dashboard})", disable=not progress, smoothing=0.1,
         )  # fmt: skip
         try:
-            for future in as_completed(futures):
-                chunk = futures[future]
-                store.write(chunk, future.result())
+            for chunk, values in results:
+                store.write(chunk, values)
                 bar.update(sizes[chunk])
         finally:
             bar.close()
-            client.cancel(list(futures))
     return open_sweep(out)

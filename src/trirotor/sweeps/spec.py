@@ -61,8 +61,8 @@ __all__ = [
 ]
 
 METRICS = (
-    "status", "final_position_error", "final_tilt_deg", "max_tilt_deg", "rotor_speed_margin",
-    "settling_time", "outcome",
+    "status", "final_position_error", "initial_tilt_deg", "final_tilt_deg", "max_tilt_deg",
+    "rotor_speed_margin", "settling_time", "outcome",
 )  # fmt: skip
 """Per-run outcomes a sweep can keep (:mod:`trirotor.sweeps.metrics` defines each)."""
 

@@ -39,8 +39,8 @@ NUMERIC_PACKAGES = ("trirotor", "numpy", "scipy", "jax", "jaxlib", "numba", "sym
 _RECORDED = (*NUMERIC_PACKAGES, "dask", "distributed", "zarr", "xarray")
 _FORMAT = "trirotor-sweep-1"
 _UNITS = {
-    "t_end": "s", "final_position_error": "m", "final_tilt_deg": "deg", "max_tilt_deg": "deg",
-    "rotor_speed_margin": "1", "settling_time": "s",
+    "t_end": "s", "final_position_error": "m", "initial_tilt_deg": "deg", "final_tilt_deg": "deg",
+    "max_tilt_deg": "deg", "rotor_speed_margin": "1", "settling_time": "s",
 }  # fmt: skip
 
 
@@ -139,14 +139,20 @@ class SweepStore:
         self.plan = plan
         self.group = zarr.open_group(str(path), mode="r+", use_consolidated=False)
 
-    @classmethod
-    def create(cls, path: str | os.PathLike[str], plan: Plan, n_states: int) -> SweepStore:
-        """A new, empty store for ``plan`` at ``path`` (which must not exist)."""
+    @staticmethod
+    def check_new(path: str | os.PathLike[str]) -> Path:
+        """``path`` if a new store can be made there: it does not exist, its folder does."""
         path = Path(path)
         if path.exists():
             raise SweepError(f"{path}: exists; resume it (--resume) or choose another --out")
         if not path.parent.is_dir():
             raise SweepError(f"{path}: folder {path.parent} does not exist")
+        return path
+
+    @classmethod
+    def create(cls, path: str | os.PathLike[str], plan: Plan, n_states: int) -> SweepStore:
+        """A new, empty store for ``plan`` at ``path`` (which must not exist)."""
+        path = cls.check_new(path)
         tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
         try:
             store = tmp / "store.zarr"

@@ -1,21 +1,25 @@
-"""Figures in the paper's spirit (Fig. 3-6) and of the analyses. They read results; they never
-integrate anything. Each function returns a matplotlib ``Figure`` (no global pyplot state)."""
+"""Figures in the paper's spirit (Fig. 3-6), of the analyses and of sweeps (the latter from
+:mod:`trirotor.viz.sweep_figures`). They read results; they never integrate anything. Each
+function returns a matplotlib ``Figure`` (no global pyplot state)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
 import numpy as np
-import xarray as xr
-from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
-from matplotlib.patches import Patch
 
 from trirotor.analysis.controllability import ControllabilityReport
 from trirotor.analysis.stabilizability import EquilibriumSet
 from trirotor.analysis.zero_dynamics import MAP_PARAMETERS, ZeroDynamicsMap
-from trirotor.errors import InputError
 from trirotor.trajectory import Trajectory
+from trirotor.viz.sweep_figures import (
+    basin_map_figure,
+    monte_carlo_figure,
+    parameter_map_figure,
+    stability_boundary,
+    sweep_figure,
+)
 
 __all__ = [
     "basin_map_figure",
@@ -23,7 +27,11 @@ __all__ = [
     "fig4_time_histories",
     "fig5_circle_time_histories",
     "fig6_circle_3d",
+    "monte_carlo_figure",
+    "parameter_map_figure",
     "singular_values_figure",
+    "stability_boundary",
+    "sweep_figure",
     "zero_dynamics_map_figure",
 ]
 
@@ -204,54 +212,4 @@ def singular_values_figure(
         right.legend()
     right.set_xlabel("index")
     right.set_ylabel("singular value (scaled)")
-    return fig
-
-
-_OUTCOME_COLOURS = {"upright": "tab:green", "other_attitude": "tab:orange"}
-_STOP_COLOURS = ("tab:red", "tab:purple", "tab:brown", "tab:gray", "tab:pink", "tab:olive")
-
-
-def basin_map_figure(ds: xr.Dataset, x: str | None = None, y: str | None = None) -> Figure:
-    """A sweep's outcome over two of its dimensions (a roll x pitch basin map): each cell
-    upright hover, another attitude, or stopped, with the event that stopped it.
-
-    Args:
-        ds: a sweep store's dataset (:func:`trirotor.sweeps.open_sweep`) with ``outcome`` and
-            ``status``; select one value of every other dimension first (``ds.isel(drag=0)``).
-        x, y: the dimensions along the axes; default the dataset's two.
-
-    Raises:
-        InputError: if the dataset lacks the variables or has other than two dimensions left.
-    """
-    if "outcome" not in ds or "status" not in ds:
-        raise InputError("basin map: the sweep kept no outcome and status (metrics.keep)")
-    dims = list(ds["outcome"].dims)
-    if len(dims) != 2:
-        raise InputError(
-            f"basin map: needs two dimensions, the outcome has {dims}; select one value of the "
-            "others first, e.g. ds.isel(name=0)"
-        )
-    x = x or dims[0]
-    y = y or (dims[1] if x != dims[1] else dims[0])
-    outcome = ds["outcome"].transpose(y, x).values.astype(int)
-    status = ds["status"].transpose(y, x).values.astype(int)
-    outcomes = ds["outcome"].attrs["flag_meanings"].split()
-    statuses = ds["status"].attrs["flag_meanings"].split()
-    labels = [*outcomes[:2], *(f"stopped: {s}" for s in statuses[1:])]
-    colours = [*(_OUTCOME_COLOURS[o] for o in outcomes[:2]), *_STOP_COLOURS[: len(statuses) - 1]]
-    code = np.where(outcome < 2, outcome, 1 + status)  # stopped: 2 + (status - 1)
-    fig = Figure(figsize=(6.5, 5.2), layout="constrained")
-    ax = fig.add_subplot()
-    norm = BoundaryNorm(np.arange(len(colours) + 1) - 0.5, len(colours))
-    ax.pcolormesh(
-        ds[x].values, ds[y].values, code, shading="nearest", cmap=ListedColormap(colours), norm=norm
-    )
-    ax.set_xlabel(f"{x} ({ds[x].attrs['field']})" if "field" in ds[x].attrs else x)
-    ax.set_ylabel(f"{y} ({ds[y].attrs['field']})" if "field" in ds[y].attrs else y)
-    present = sorted(set(code.ravel().tolist()))
-    handles = [
-        Patch(color=colours[c], label=f"{labels[c]} ({int((code == c).sum())})") for c in present
-    ]
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)
-    ax.set_title(f"outcome of {code.size} runs")
     return fig
