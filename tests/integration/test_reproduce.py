@@ -10,12 +10,14 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
+import zarr
 from typer.testing import CliRunner
 
 from tests.unit.test_animation import decode_mp4
 from trirotor.cli import app
 from trirotor.reproduce.figures import FIGURE_DPI
 from trirotor.reproduce.render import SECTIONS
+from trirotor.sweeps import open_sweep
 from trirotor.trajectory import Trajectory
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,7 +35,7 @@ FIGURES = {
     "stabilized_oz_move": (9, 10),
     "zero_dynamics_map": (7, 5.5),
     "singular_values": (10, 4.5),
-    "basins_h1_h2": (8, 5),
+    "basins_h1_h2": (10, 9.2),
 }
 TRAJECTORIES = (
     "h1-setpoint",
@@ -62,6 +64,8 @@ CLAIMS = (
     "stabilized-output-zeroing",
 )
 VERDICTS = {"confirmed", "refuted", "holds only for some parameters"}
+# The basin maps' sweep stores (roll x pitch, 4 x 4 in --quick).
+STORES = tuple(f"data/basin-{o}-{a}.zarr" for o in ("h1", "h2") for a in ("stable", "paper"))
 
 # Every test here reads the one `trirotor reproduce --quick` run of the report fixture (minutes).
 # One worker runs the module (xdist_group), so its module fixture runs once.
@@ -83,6 +87,7 @@ def analysis(report) -> dict:
 
 def test_every_file_is_written(report):
     names = {p.relative_to(report).as_posix() for p in report.rglob("*") if p.is_file()}
+    names = {n for n in names if not n.startswith(tuple(f"{s}/" for s in STORES))}
     expected = {"report.html", "report.md", "analysis.json", "movie.mp4"}
     expected |= {f"figures/{f}.{ext}" for f in FIGURES for ext in ("png", "svg")}
     expected |= {f"data/{t}.nc" for t in TRAJECTORIES}
@@ -96,6 +101,19 @@ def test_figures_are_real_images_of_the_expected_size(report):
         assert image.shape[:2] == (round(h * FIGURE_DPI), round(w * FIGURE_DPI)), name
         assert np.ptp(image[..., :3]) > 0.5, f"{name} is blank"
         assert (report / "figures" / f"{name}.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_the_basin_maps_are_complete_sweep_stores(report, analysis):
+    """Each h1 / h2 basin map is a sweep's store in data/, and the claims read its outcome."""
+    data = {c["id"]: c["data"] for c in analysis["claims"]}
+    for path in STORES:
+        ds = open_sweep(report / path)
+        assert dict(ds.sizes) == {"roll_deg": 4, "pitch_deg": 4}, path
+        assert np.asarray(zarr.open_group(str(report / path))["progress/done"]).all()
+        output, airframe = path.removeprefix("data/basin-").removesuffix(".zarr").split("-")
+        claim = data["h1-attitude" if output == "h1" else "h2-upright"][airframe]
+        assert claim["runs"] == 16
+        assert claim["upright_fraction"] == float((ds.outcome == 0).mean())
 
 
 def test_trajectories_load_back(report):

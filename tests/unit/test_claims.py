@@ -7,11 +7,13 @@ import json
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from trirotor.reproduce import claims, flight_claims
 from trirotor.reproduce.evidence_types import (
     Basin,
     BasinEvidence,
+    BasinMap,
     Eq25Check,
     Flight,
     FlightEvidence,
@@ -57,26 +59,51 @@ def test_reaction_and_eq25_claims():
     assert claims.eq25_claim(Eq25Check(20, 1e-3, 2e-16)).verdict == "refuted"
 
 
-def test_basin_summary_and_h1_h2_claims():
-    def basin(final: list[float], status: list[str]) -> Basin:
-        return Basin("s", np.array([10.0, 50.0, 30.0]), np.array(final), status, 2.0)
+def _basin_map(final: np.ndarray, status: np.ndarray) -> BasinMap:
+    """A 2 x 2 roll x pitch basin map, as a sweep's store holds it."""
+    dims = ("roll_deg", "pitch_deg")
+    outcome = np.where(status == 0, np.where(final < 2.0, 0, 1), 2)
+    grid = xr.Dataset(
+        {
+            "status": (dims, status),
+            "outcome": (dims, outcome),
+            "initial_tilt_deg": (dims, np.array([[10.0, 50.0], [30.0, 62.0]])),
+            "final_tilt_deg": (dims, final),
+        },
+        coords={"roll_deg": [-45.0, 45.0], "pitch_deg": [-45.0, 45.0]},
+    )
+    return BasinMap("s", grid, 2.0)
 
-    done = ["completed"] * 3
+
+def test_basin_summary_and_h1_h2_claims():
+    done = np.zeros((2, 2), dtype=np.int8)
     basins = BasinEvidence(
-        h1={"stable": basin([1.0, 40.0, 20.0], done)},
-        h2={"stable": basin([0.5, 1.0, 1.5], done)},
+        h1={"stable": _basin_map(np.array([[1.0, 40.0], [20.0, 30.0]]), done)},
+        h2={"stable": _basin_map(np.array([[0.5, 1.0], [1.5, 0.2]]), done)},
     )
     assert [label for label, _ in basins.labelled()] == ["h1, stable preset", "h2, stable preset"]
     h1 = {k: b.summary() for k, b in basins.h1.items()}
     h2 = {k: b.summary() for k, b in basins.h2.items()}
-    assert h1["stable"].final_tilt_deg_percentiles == pytest.approx((1.0, 20.0, 36.0, 40.0))
+    assert h1["stable"].final_tilt_deg_percentiles == pytest.approx((1.0, 25.0, 37.0, 40.0))
+    assert h1["stable"].upright_fraction == 0.25 and h1["stable"].max_initial_tilt_deg == 62.0
     assert flight_claims.h1_claim(h1).verdict == "confirmed"
     assert flight_claims.h2_claim(h2, h1).verdict == "confirmed"
-    data = _json(flight_claims.h2_claim(h2, h1))["data"]["stable"]
-    assert data["upright_fraction"] == 1.0 and data["runs"] == 3
-    stopped = basin([np.nan] * 3, ["event"] * 3).summary()
+    claim = flight_claims.h2_claim(h2, h1)
+    assert (
+        "100% of 4 starts (2 x 2 roll x pitch grid, +-45 deg; tilt up to 62 deg)" in claim.computed
+    )
+    data = _json(claim)["data"]["stable"]
+    assert data["upright_fraction"] == 1.0 and data["runs"] == 4
+    stopped = _basin_map(np.full((2, 2), np.nan), np.full((2, 2), 3, dtype=np.int8)).summary()
     assert stopped.final_tilt_deg_percentiles is None
     assert "0% complete" in flight_claims.h1_claim({"paper": stopped}).computed
+
+
+def test_random_starts_are_summarised_as_such():
+    """The flights' perturbed starts are random: the summary says so."""
+    b = Basin("s", np.array([10.0, 5.0]), np.array([0.5, np.nan]), ["completed", "event"], 2.0)
+    s = b.summary()
+    assert (s.starts, s.runs, s.upright_fraction, s.completed_fraction) == ("random", 2, 0.5, 0.5)
 
 
 def test_h3_and_flies_claims():

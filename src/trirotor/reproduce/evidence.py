@@ -7,6 +7,9 @@ where a figure needs them the analysis objects); the verdicts are decided from t
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -24,6 +27,7 @@ from trirotor.model.lie import relative_degree
 from trirotor.model.rotation import quaternion_from_euler
 from trirotor.reproduce.evidence_types import (
     Basin,
+    BasinMap,
     ClosedForms,
     Eq25Check,
     ModelStructure,
@@ -32,14 +36,17 @@ from trirotor.reproduce.evidence_types import (
     SpinAndOrbit,
     Theorem2Layout,
 )
-from trirotor.scenarios import Scenario, Setup
+from trirotor.scenarios import Scenario, Setup, load_scenario
 from trirotor.simulation import simulate
+from trirotor.sweeps import Grid, Metrics, SweepSpec, sweep
 from trirotor.trajectory import Trajectory
 
 __all__ = [
     "Basin",
+    "BasinMap",
     "attitude_spread",
     "basin",
+    "basin_map",
     "eq25_horizontal_acceleration",
     "model_structure",
     "paper_closed_forms",
@@ -241,6 +248,37 @@ def basin(
     final = tilt_deg(np.stack([r.x[-1] for r in runs]), hover)
     final = np.where([r.status == "completed" for r in runs], final, np.nan)
     return Basin(scenario.name, initial, final, [r.status for r in runs], upright_deg), runs
+
+
+def basin_map(
+    scenario: str,
+    out: str | os.PathLike[str],
+    *,
+    points: int,
+    half_width_deg: float,
+    overrides: dict[str, object],
+    upright_deg: float = 2.0,
+) -> BasinMap:
+    """Run ``scenario`` from a ``points`` x ``points`` grid of roll and pitch offsets (up to
+    +-``half_width_deg``) from the hover attitude, as a sweep in this process (one batch, the
+    numba kernels, one design) whose store is ``out``; the scenario's own initial tilt is
+    replaced by the grid's, its initial position kept."""
+    spec = SweepSpec(
+        scenario=scenario,
+        axes=tuple(
+            Grid(f"state.{angle}", -half_width_deg, half_width_deg, points)
+            for angle in ("roll_deg", "pitch_deg")
+        ),
+        overrides={**overrides, "initial.tilt_deg": [0.0, 0.0, 0.0]},
+        metrics=Metrics(
+            keep=("status", "initial_tilt_deg", "final_tilt_deg", "outcome"),
+            upright_deg=upright_deg,
+        ),
+        runs_per_chunk=points * points,
+        name=Path(out).stem,
+    )
+    grid = sweep(spec, out, workers=0)
+    return BasinMap(load_scenario(scenario).name, grid, upright_deg)
 
 
 def spin_and_orbit(traj: Trajectory, frequency: float, *, settle: float = 0.5) -> SpinAndOrbit:

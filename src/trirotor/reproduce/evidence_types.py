@@ -12,6 +12,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
 import numpy as np
+import xarray as xr
 
 from trirotor.analysis.report import AnalysisReport
 from trirotor.analysis.stabilizability import StabilizabilityVerdict
@@ -22,6 +23,7 @@ __all__ = [
     "Analyses",
     "Basin",
     "BasinEvidence",
+    "BasinMap",
     "BasinSummary",
     "ClosedForms",
     "Eq25Check",
@@ -192,6 +194,8 @@ class BasinSummary:
     """A basin in numbers; the percentiles are over the completed runs (None if none)."""
 
     scenario: str
+    starts: str
+    """How the initial attitudes were chosen (a roll x pitch grid, or random)."""
     runs: int
     upright_fraction: float
     completed_fraction: float
@@ -203,7 +207,8 @@ class BasinSummary:
 
 @dataclass(frozen=True)
 class Basin:
-    """Final tilt from the upright hover attitude over a spread of initial attitudes."""
+    """Final tilt from the upright hover attitude over random initial attitudes (the flights'
+    perturbed starts)."""
 
     scenario: str
     initial_tilt_deg: np.ndarray
@@ -222,6 +227,7 @@ class Basin:
         finite = self.final_tilt_deg[np.isfinite(self.final_tilt_deg)]
         return BasinSummary(
             scenario=self.scenario,
+            starts="random",
             runs=len(self.status),
             upright_fraction=float(self.upright.mean()),
             completed_fraction=float(np.mean([s == "completed" for s in self.status])),
@@ -234,13 +240,49 @@ class Basin:
 
 
 @dataclass(frozen=True)
+class BasinMap:
+    """Outcome over a roll x pitch grid of initial attitudes about the hover: a sweep's store
+    (:mod:`trirotor.sweeps`) with ``outcome``, ``status``, ``initial_tilt_deg`` and
+    ``final_tilt_deg`` over ``roll_deg`` x ``pitch_deg``."""
+
+    scenario: str
+    grid: xr.Dataset
+    upright_deg: float
+
+    @property
+    def upright(self) -> np.ndarray:
+        """Runs that completed and ended within ``upright_deg`` of the upright attitude."""
+        return self.grid["outcome"].values == 0
+
+    def summary(self) -> BasinSummary:
+        """The numbers of the claims table."""
+        completed = self.grid["status"].values == 0
+        final = self.grid["final_tilt_deg"].values[completed]
+        shape = " x ".join(str(n) for n in self.grid["outcome"].shape)
+        half = float(np.abs(self.grid["roll_deg"].values).max())
+        return BasinSummary(
+            scenario=self.scenario,
+            starts=f"{shape} roll x pitch grid, +-{half:g} deg",
+            runs=int(completed.size),
+            upright_fraction=float(self.upright.mean()),
+            completed_fraction=float(completed.mean()),
+            upright_threshold_deg=self.upright_deg,
+            final_tilt_deg_percentiles=(
+                tuple(np.percentile(final, [0, 50, 90, 100]).tolist()) if final.size else None
+            ),
+            max_initial_tilt_deg=float(self.grid["initial_tilt_deg"].values.max()),
+        )
+
+
+@dataclass(frozen=True)
 class BasinEvidence:
-    """Section "h1-h2": the basins of h1 (set-point) and h2 (spiral), keyed by airframe preset."""
+    """Section "h1-h2": the basin maps of h1 (set-point) and h2 (spiral), keyed by airframe
+    preset."""
 
-    h1: Mapping[str, Basin]
-    h2: Mapping[str, Basin]
+    h1: Mapping[str, BasinMap]
+    h2: Mapping[str, BasinMap]
 
-    def labelled(self) -> Iterator[tuple[str, Basin]]:
+    def labelled(self) -> Iterator[tuple[str, BasinMap]]:
         """("h1, stable preset", basin), ...: per airframe, h1 then h2 (the order they ran)."""
         for airframe in self.h1:
             yield f"h1, {airframe} preset", self.h1[airframe]

@@ -2,47 +2,41 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from pathlib import Path
 
-import numpy as np
 from matplotlib.figure import Figure
 
 from trirotor.model.airframe import preset
-from trirotor.reproduce.evidence_types import Basin, Evidence
+from trirotor.reproduce.evidence_types import BasinEvidence, Evidence
 from trirotor.viz import plots
+from trirotor.viz.sweep_figures import draw_outcomes
 
 __all__ = ["FIGURE_DPI", "basin_figure", "write_figures"]
 
 FIGURE_DPI = 90
 
 
-def basin_figure(basins: Iterable[tuple[str, Basin]]) -> Figure:
-    """Final tilt against initial tilt for every run of the h1 / h2 basin comparison."""
-    basins = list(basins)
-    fig = Figure(figsize=(8, 5), layout="constrained")
-    ax = fig.add_subplot()
-    for (label, b), marker in zip(basins, "os^v", strict=False):
-        done = np.isfinite(b.final_tilt_deg)
-        ax.scatter(
-            b.initial_tilt_deg[done],
-            np.maximum(b.final_tilt_deg[done], 1e-6),
-            marker=marker,
-            label=f"{label}: {b.upright.mean():.0%} upright",
-        )
-        if (~done).any():
-            ax.scatter(
-                b.initial_tilt_deg[~done],
-                np.full((~done).sum(), 180.0),
-                marker="x",
-                label=f"{label}: stopped early ({(~done).sum()})",
+def basin_figure(basins: BasinEvidence) -> Figure:
+    """The h1 / h2 basin maps side by side, one row per airframe: each roll x pitch start
+    coloured by its outcome (upright hover, another attitude, stopped and why)."""
+    airframes = list(basins.h1)
+    fig = Figure(figsize=(10, 4.6 * len(airframes)), layout="constrained")
+    axes = fig.subplots(len(airframes), 2, squeeze=False)
+    for row, airframe in zip(axes, airframes, strict=True):
+        for ax, (output, b) in zip(
+            row, (("h1", basins.h1[airframe]), ("h2", basins.h2[airframe])), strict=True
+        ):
+            handles = draw_outcomes(ax, b.grid, "roll_deg", "pitch_deg")
+            ax.legend(handles=handles, fontsize=7, loc="upper right", framealpha=0.8)
+            ax.set_title(
+                f"{output} ({b.scenario}), {airframe} preset: "
+                f"{b.upright.mean():.0%} upright (< {b.upright_deg:g} deg)",
+                fontsize=10,
             )
-    ax.axhline(basins[0][1].upright_deg, color="crimson", ls="--", lw=1)
-    ax.set_yscale("log")
-    ax.set_xlabel("initial tilt from the upright hover attitude (deg)")
-    ax.set_ylabel("final tilt (deg); x: run stopped early")
-    ax.set_title("Basin comparison of h1 (set-point) and h2 (spiral) over initial attitudes")
-    ax.legend(fontsize=8)
+    fig.suptitle(
+        "Basins of h1 (set-point) and h2 (spiral) over initial roll x pitch offsets "
+        "from the hover attitude"
+    )
     return fig
 
 
@@ -82,5 +76,5 @@ def write_figures(folder: Path, ev: Evidence) -> list[Path]:
         folder,
         "singular_values",
     )
-    files += _save_figure(basin_figure(ev.basins.labelled()), folder, "basins_h1_h2")
+    files += _save_figure(basin_figure(ev.basins), folder, "basins_h1_h2")
     return files

@@ -67,7 +67,7 @@ def h2_claim(basins: Mapping[str, BasinSummary], h1: Mapping[str, BasinSummary])
 def _basin_text(name: str, b: BasinSummary) -> str:
     p = b.final_tilt_deg_percentiles
     return (
-        f"{name}: {b.upright_fraction:.0%} of {b.runs} starts (tilt up to "
+        f"{name}: {b.upright_fraction:.0%} of {b.runs} starts ({b.starts}; tilt up to "
         f"{b.max_initial_tilt_deg:.0f} deg) end upright (< {b.upright_threshold_deg:g} deg), "
         f"{b.completed_fraction:.0%} complete"
         + ("" if p is None else f", final tilt median {p[1]:.2g}, max {p[-1]:.2g} deg")

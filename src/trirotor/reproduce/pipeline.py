@@ -28,8 +28,8 @@ from trirotor.model.dynamics import EulerModel
 from trirotor.reproduce import claims, evidence, flight_claims
 from trirotor.reproduce.evidence_types import (
     Analyses,
-    Basin,
     BasinEvidence,
+    BasinMap,
     EquilibriaEvidence,
     Evidence,
     Flight,
@@ -54,8 +54,9 @@ __all__ = ["Budget", "Reproduction", "reproduce"]
 class Budget:
     """How much is run: the full reproduction or the quick one used by the tests."""
 
-    basin_runs: int
-    basin_tilt_deg: float
+    basin_points: int
+    """The basin maps' roll x pitch grid: basin_points x basin_points starts."""
+    basin_half_width_deg: float
     basin_duration: float
     recovery_runs: int
     theorem2_layouts: int
@@ -66,8 +67,8 @@ class Budget:
 
 
 FULL = Budget(
-    basin_runs=100,
-    basin_tilt_deg=60.0,
+    basin_points=32,
+    basin_half_width_deg=45.0,
     basin_duration=40.0,
     recovery_runs=20,
     theorem2_layouts=10,
@@ -76,8 +77,8 @@ FULL = Budget(
     movie_seconds=10.0,
 )
 QUICK = Budget(
-    basin_runs=6,
-    basin_tilt_deg=60.0,
+    basin_points=4,
+    basin_half_width_deg=45.0,
     basin_duration=6.0,
     recovery_runs=3,
     theorem2_layouts=2,
@@ -204,7 +205,8 @@ def reproduce(
     out: str | os.PathLike[str] = "trirotor-report", *, quick: bool = False, progress: bool = True
 ) -> Reproduction:
     """Reproduce the paper into ``out``: report.html, report.md, analysis.json, figures/ (PNG and
-    SVG), data/ (NetCDF trajectories) and movie.mp4. ``quick`` runs a small budget (tests)."""
+    SVG), data/ (NetCDF trajectories, the basin maps' Zarr stores) and movie.mp4. ``quick`` runs
+    a small budget (tests)."""
     budget = QUICK if quick else FULL
     out = check_output_folder(out)  # before the work, not after it
     start = time.perf_counter()
@@ -223,8 +225,9 @@ _BASINS = (
 )
 
 
-def _basins(budget: Budget) -> BasinEvidence:
-    out: dict[str, dict[str, Basin]] = {"h1": {}, "h2": {}}
+def _basins(budget: Budget, data: Path) -> BasinEvidence:
+    """The roll x pitch basin maps, each a sweep whose store is data/basin-OUTPUT-AIRFRAME.zarr."""
+    out: dict[str, dict[str, BasinMap]] = {"h1": {}, "h2": {}}
     for output, name, airframe in _BASINS:
         overrides: dict[str, Any] = {
             "airframe": airframe,
@@ -233,11 +236,12 @@ def _basins(budget: Budget) -> BasinEvidence:
         }
         if "switch" in load_scenario(name).data["reference"]:
             overrides["reference.switch.time"] = 1e9  # the basin is about the first target
-        out[output][airframe], _ = evidence.basin(
-            load_scenario(name).with_overrides(overrides),
-            budget.basin_runs,
-            max_tilt_deg=budget.basin_tilt_deg,
-            backend=BACKEND,
+        out[output][airframe] = evidence.basin_map(
+            name,
+            data / f"basin-{output}-{airframe}.zarr",
+            points=budget.basin_points,
+            half_width_deg=budget.basin_half_width_deg,
+            overrides=overrides,
         )
     return BasinEvidence(h1=out["h1"], h2=out["h2"])
 
@@ -341,7 +345,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         theorems = steps.run(STEPS[2], lambda: _theorems(analyses, budget))
         zero = steps.run(STEPS[3], lambda: _zero_dynamics(paper, stable, budget))
         scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget))
-        basins = steps.run(STEPS[5], lambda: _basins(budget))
+        basins = steps.run(STEPS[5], lambda: _basins(budget, data))
         flights = steps.run(STEPS[6], lambda: _flights(budget))
         ev = Evidence(
             analyses=analyses,
@@ -372,6 +376,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
                 "stabilized-oz-move": flights.stabilized_output_zeroing.move,
             }
             files.extend(traj.save(data / f"{name}.nc") for name, traj in runs.items())
+            files.extend(sorted(data.glob("basin-*.zarr")))  # the basin maps' sweep stores
             table = _claims(ev)
             label = "quick" if budget is QUICK else "full"
             analysis = {

@@ -49,10 +49,12 @@ SECTIONS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     ),
     "h1-h2": (
         "h1 vs h2: basins over initial attitudes (Fig. 3-4)",
-        "Each controller is run from a spread of initial attitudes (random tilt direction and "
-        "yaw) in one batched call; a run counts as upright when it completes and ends within "
-        "the stated tilt of the upright hover attitude. Below: the paper's scenario, the "
-        "spiral target switched from [0, 0, 0] to [20, 25, 30].",
+        "Each controller and airframe is run from a roll x pitch grid of initial attitudes "
+        "about the hover attitude (a sweep, trirotor.sweeps: one batched call, its Zarr store "
+        "in data/basin-*.zarr); a run counts as upright when it completes and ends within the "
+        "stated tilt of the upright hover attitude. The maps colour each start by its outcome. "
+        "Below: the paper's scenario, the spiral target switched from [0, 0, 0] to "
+        "[20, 25, 30].",
         ("basins_h1_h2", "fig3_spiral_3d", "fig4_spiral"),
     ),
     "h3": (
