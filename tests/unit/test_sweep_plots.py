@@ -130,8 +130,11 @@ def _boundary(x_name="d_r", y_name="D_p") -> ZeroDynamicsMap:
 
 
 def test_the_parameter_map_draws_the_boundary_it_is_given():
-    fig = parameter_map_figure(_parameter_map(), boundary=_boundary())
+    ds = _parameter_map()
+    ds.attrs["spec"] = 'name = "drag-map"\nscenario = "h1-setpoint"\n'  # as a store's
+    fig = parameter_map_figure(ds, boundary=_boundary())
     ax = fig.axes[0]
+    assert ax.get_title() == "drag-map: outcome of 15 runs"
     (contour,) = [c for c in ax.collections if isinstance(c, ContourSet) and not c.filled]
     xs = np.concatenate([p.vertices[:, 0] for p in contour.get_paths()])
     assert xs.size and np.allclose(xs, 9.5e-3)

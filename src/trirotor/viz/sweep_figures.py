@@ -61,6 +61,12 @@ def _two_dims(ds: xr.Dataset, x: str | None, y: str | None, what: str) -> tuple[
     return x, y or (dims[1] if x != dims[1] else dims[0])
 
 
+def _title(ds: xr.Dataset, text: str) -> str:
+    """``text``, after the sweep's name when the dataset is a store's."""
+    name = tomllib.loads(ds.attrs["spec"]).get("name") if "spec" in ds.attrs else None
+    return f"{name}: {text}" if name else text
+
+
 def _label(ds: xr.Dataset, name: str) -> str:
     field = ds[name].attrs.get("field")
     return f"{name} ({field})" if field else name
@@ -93,7 +99,7 @@ def _outcome_figure(ds: xr.Dataset, x: str, y: str, size: tuple[float, float]) -
     ax = fig.add_subplot()
     handles = draw_outcomes(ax, ds, x, y)
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)
-    ax.set_title(f"outcome of {ds['outcome'].size} runs")
+    ax.set_title(_title(ds, f"outcome of {ds['outcome'].size} runs"))
     return fig
 
 
@@ -172,7 +178,7 @@ def parameter_map_figure(
     fig = Figure(figsize=(7, 5.6), layout="constrained")
     ax = fig.add_subplot()
     handles: list[Patch | Line2D] = list(draw_outcomes(ax, ds, x, y))
-    title = f"outcome of {ds['outcome'].size} runs"
+    title = _title(ds, f"outcome of {ds['outcome'].size} runs")
     if boundary is not None:
         expected = [MAP_FIELDS.get(str(ds[d].attrs.get("field"))) for d in (x, y)]
         if [boundary.x_name, boundary.y_name] != expected:
@@ -278,7 +284,9 @@ def monte_carlo_figure(ds: xr.Dataset, metrics: tuple[str, ...] = _HISTOGRAMS) -
         for c in ds.coords.values()
         if "field" in c.attrs and set(c.dims) & set(sampled)
     ]
-    fig.suptitle(f"{ds[kept[0]].size} runs" + (f", random {', '.join(fields)}" if fields else ""))
+    fig.suptitle(
+        _title(ds, f"{ds[kept[0]].size} runs" + (f", random {', '.join(fields)}" if fields else ""))
+    )
     return fig
 
 
