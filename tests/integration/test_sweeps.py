@@ -287,3 +287,10 @@ def test_a_worker_killed_mid_sweep_loses_no_run(cluster, spec_file, reference, t
         assert len(client.scheduler_info()["workers"]) == 1
     assert not thread.is_alive() and not errors, errors
     _assert_identical(out, reference)
+
+
+def test_a_sweep_in_this_process_writes_the_cluster_s_store(spec_file, reference, tmp_path):
+    """workers=0 runs the same chunks without a cluster: the store is bit-identical."""
+    out = tmp_path / "here.zarr"
+    tr.sweep(spec_file, out, workers=0)
+    _assert_identical(out, reference)

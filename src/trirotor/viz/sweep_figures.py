@@ -154,10 +154,10 @@ def stability_boundary(
         rotor_drag=scenario.get("rotor_drag", "absolute"),
     )
     grids = []
-    for d in (x, y):
+    for d in (x, y):  # the figure's extent, kept positive
         v = np.asarray(ds[d].values, dtype=float)
-        half = 0.5 * (v.max() - v.min()) / max(len(v) - 1, 1)
-        grids.append(np.linspace(max(v.min() - half, 0.5 * v.min()), v.max() + half, points))
+        lo, hi = _extent(v)
+        grids.append(np.linspace(max(lo, 0.5 * v.min()), hi, points))
     return zero_dynamics_map(model, (names[0], grids[0]), (names[1], grids[1]))
 
 
