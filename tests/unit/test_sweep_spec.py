@@ -203,14 +203,24 @@ def _cli(*args: str):
 
 
 def test_the_cli_refuses_another_spec_s_store_and_leaves_it_as_it_was(tmp_path):
-    """Another spec, a bad spec, or no --resume, against a store: one line naming what is
-    wrong, exit 2, before any work (nothing compiles), and not a byte of the store changes."""
+    """Another spec, a bad spec, no --resume against a store, bad --workers, or a --plot the
+    store could not give: one line naming what is wrong, exit 2, before any work (nothing
+    compiles, no store is made), and not a byte of the existing store changes."""
     store = SweepStore.create(tmp_path / "s.zarr", make_plan(spec_from_toml(BASE + AXES)), 16)
     before = _tree(store.path)
     other, bad, same = tmp_path / "other.toml", tmp_path / "bad.toml", tmp_path / "same.toml"
     other.write_text((BASE + AXES).replace("num = 3", "num = 5"))
     bad.write_text((BASE + AXES).replace('"state.roll_deg"', '"state.roll"'))
     same.write_text(BASE + AXES)
+    three = tmp_path / "three.toml"  # no random axis, three dimensions: no figure for --plot
+    three.write_text(
+        BASE
+        + "".join(
+            f'[[axes]]\nfield = "state.{a}"\nvalues = [0.0, 5.0]\n'
+            for a in ("roll_deg", "pitch_deg")
+        )
+        + '[[axes]]\nfield = "airframe.rotors[*].drag"\nvalues = [1.8e-6]\n'
+    )
     for args, message in [
         ((other, "--out", store.path, "--resume"),
          r"s.zarr: the spec differs from the store's: axes\[0\].num: 3 in the store, 5 now"),
@@ -218,6 +228,9 @@ def test_the_cli_refuses_another_spec_s_store_and_leaves_it_as_it_was(tmp_path):
         ((same, "--out", store.path), "s.zarr: exists; resume it"),
         ((same, "--out", store.path, "--resume", "--workers", "-1"), "workers: -1; give >= 1"),
         ((same, "--scheduler", "tcp://127.0.0.1:1", "--workers", "0"), "workers: 0; give >= 1"),
+        ((same, "--out", tmp_path / "p.zarr", "--plot"), "Monte Carlo histograms need one of"),
+        ((three, "--out", tmp_path / "p.zarr", "--plot"),
+         r"--plot: draws a store .* this one has \['drag', 'roll_deg', 'pitch_deg'\]"),
     ]:  # fmt: skip
         result = _cli(*args)
         assert result.exit_code == 2, result.output

@@ -147,7 +147,14 @@ def sweep(
 
     parsed = load_spec(spec)
     store = out if out is not None else Path(f"{parsed.name}.zarr")
-    picture = check_output_file(store.with_suffix(".png"), "--plot") if plot else None
+    picture = None
+    if plot:  # the figure must be one the store can give, before any work
+        from trirotor.sweeps.plan import make_plan
+        from trirotor.viz.sweep_figures import figure_kind
+
+        dims = {d.name: (d.sampled, d.is_state) for d in make_plan(parsed).dims}
+        figure_kind(dims, parsed.metrics.keep)
+        picture = check_output_file(store.with_suffix(".png"), "--plot")
     start = time.perf_counter()
     hint = f"the finished chunks are in {store}; continue with: trirotor sweep {spec} --out "
     with interrupt_hint(hint + f"{store} --resume"):

@@ -6,6 +6,7 @@ dataset and never integrate; the boundary is an analysis (:func:`stability_bound
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Collection, Mapping
 
 import numpy as np
 import xarray as xr
@@ -25,6 +26,7 @@ __all__ = [
     "MAP_FIELDS",
     "basin_map_figure",
     "draw_outcomes",
+    "figure_kind",
     "monte_carlo_figure",
     "parameter_map_figure",
     "sampled_dims",
@@ -290,23 +292,51 @@ def monte_carlo_figure(ds: xr.Dataset, metrics: tuple[str, ...] = _HISTOGRAMS) -
     return fig
 
 
+def figure_kind(dims: Mapping[str, tuple[bool, bool]], kept: Collection[str]) -> str:
+    """The figure :func:`sweep_figure` draws for a store with these dimensions (name ->
+    (drawn at random, an initial-state axis)) and variables: ``"monte_carlo"``, ``"basin"`` or
+    ``"parameter"``; ``trirotor sweep --plot`` asks before the sweep runs.
+
+    Raises:
+        InputError: naming the dimensions, or the metrics the figure needs.
+    """
+    if any(sampled for sampled, _ in dims.values()):
+        if not set(_HISTOGRAMS) & set(kept):
+            raise InputError(
+                f"--plot: Monte Carlo histograms need one of {list(_HISTOGRAMS)} in metrics.keep"
+            )
+        return "monte_carlo"
+    if len(dims) != 2:
+        raise InputError(
+            f"--plot: draws a store with a random axis or two dimensions, this one has "
+            f"{list(dims)}; in Python select one value of the others (ds.isel(...)) and use "
+            "tr.plots"
+        )
+    if not {"outcome", "status"} <= set(kept):
+        raise InputError(
+            "--plot: a basin or parameter map needs outcome and status in metrics.keep"
+        )
+    return "basin" if all(state for _, state in dims.values()) else "parameter"
+
+
 def sweep_figure(ds: xr.Dataset) -> Figure:
-    """The figure for a store, picked from its dimensions (``trirotor sweep --plot``): Monte
-    Carlo histograms when it has a random axis; with two dimensions, a basin map when both are
+    """The figure for a store, picked from its dimensions (:func:`figure_kind`): Monte Carlo
+    histograms when it has a random axis; with two dimensions, a basin map when both are
     initial-state axes, otherwise a parameter map with the analytic stability boundary where
     one applies (:func:`stability_boundary`).
 
     Raises:
         InputError: for any other store, naming its dimensions.
     """
-    if sampled_dims(ds):
+    metric = next(v for v in ds.data_vars if v != "trajectory")
+    sampled = sampled_dims(ds)
+    dims = {
+        d: (d in sampled, str(ds[d].attrs.get("field", "")).startswith("state."))
+        for d in ds[metric].dims
+    }
+    kind = figure_kind(dims, list(ds.data_vars))
+    if kind == "monte_carlo":
         return monte_carlo_figure(ds)
-    dims = list(ds["outcome"].dims) if "outcome" in ds else []
-    if len(dims) != 2:
-        raise InputError(
-            f"--plot: draws a store with a random axis or two dimensions, this one has {dims}; "
-            "in Python select one value of the others (ds.isel(...)) and use tr.plots"
-        )
-    if all(str(ds[d].attrs.get("field", "")).startswith("state.") for d in dims):
+    if kind == "basin":
         return basin_map_figure(ds)
     return parameter_map_figure(ds, boundary=stability_boundary(ds))
