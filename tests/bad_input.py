@@ -16,6 +16,7 @@ AREAS = {
     "states": "initial states: shape, finiteness, zero-norm quaternion, Euler gimbal lock",
     "solver": "solver settings: rtol, atol, dt, max_steps, t_span, saveat, cost estimate",
     "controllers": "controller gains, limits and references",
+    "faults": "plant faults in runs: rotor numbers, loss factors, fault times",
     "scenarios": "scenario values and `--set` overrides",
     "analyses": "degenerate or extreme airframes: 'no equilibrium exists' only when proven",
     "results": "trajectory files: foreign NetCDF, wrong shapes, not NetCDF; Trajectory arrays",

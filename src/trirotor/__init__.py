@@ -38,6 +38,7 @@ from trirotor.model.dynamics import (  # noqa: E402
     euler_state_from_quaternion_state,
     quaternion_state_from_euler_state,
 )
+from trirotor.model.faults import LossOfEffectiveness, PropellerLost  # noqa: E402
 
 if TYPE_CHECKING:  # what the lazy names below resolve to, for type checkers and IDEs
     from trirotor.analysis.controllability import controllability
@@ -128,8 +129,10 @@ __all__ = [
     "Circle",
     "Conventions",
     "EulerModel",
+    "LossOfEffectiveness",
     "OutputZeroing",
     "PositionOutput",
+    "PropellerLost",
     "QuaternionModel",
     "RelaxedHover",
     "Rotor",

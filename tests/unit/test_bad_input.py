@@ -29,7 +29,9 @@ from trirotor.model.airframe import (
     resolve_airframe,
 )
 from trirotor.model.degeneracy import DegenerateAirframeWarning
+from trirotor.model.faults import LossOfEffectiveness, PropellerLost, faulted_plant
 from trirotor.scenarios import ScenarioError, load_scenario
+from trirotor.simulation import simulate, simulate_ensemble
 from trirotor.simulation.runs import LongRunWarning, SimulationOptions, prepare
 from trirotor.trajectory import Trajectory, TrajectoryFileError
 
@@ -362,6 +364,39 @@ def test_bad_controller(make, match):
         make()
 
 
+# --------------------------------------------------------------------------- plant faults
+
+
+def _faulted(faults):
+    """A run of the paper's trirotor (rotors 1..3) with ``faults``; refused before any work."""
+    return lambda: simulate(QM, None, HOVER, (0.0, 1.0), faults=faults)
+
+
+# fmt: off
+FAULTS = [
+    case("faults", "rotor-does-not-exist", _faulted([PropellerLost(4, 0.5)]), r"faults\[0\]\.rotor \(1-based\): must be an integer in \[1, 3\], got 4"),
+    case("faults", "rotor-does-not-exist-second", _faulted([PropellerLost(1, 0.5), LossOfEffectiveness(7, 0.6, 0.5)]), r"faults\[1\]\.rotor \(1-based\): must be an integer in \[1, 3\], got 7"),
+    case("faults", "rotor-zero", lambda: PropellerLost(0, 0.5), r"PropellerLost\.rotor \(1-based\): must be an integer in \[1, inf\), got 0"),
+    case("faults", "rotor-fraction", lambda: LossOfEffectiveness(1.5, 0.5, 0.5), r"LossOfEffectiveness\.rotor \(1-based\): must be an integer in \[1, inf\), got 1\.5"),
+    case("faults", "factor-zero", lambda: LossOfEffectiveness(1, 0.5, 0.0), r"LossOfEffectiveness\.factor: must be a finite number in \(0, 1\), got 0\.0"),
+    case("faults", "factor-one", lambda: LossOfEffectiveness(1, 0.5, 1.0), r"LossOfEffectiveness\.factor: must be a finite number in \(0, 1\), got 1\.0"),
+    case("faults", "factor-above-one", lambda: LossOfEffectiveness(1, 0.5, 1.5), r"LossOfEffectiveness\.factor: must be a finite number in \(0, 1\), got 1\.5"),
+    case("faults", "factor-nan", lambda: LossOfEffectiveness(1, 0.5, math.nan), r"LossOfEffectiveness\.factor: must be a finite number in \(0, 1\), got nan"),
+    case("faults", "time-nan", lambda: PropellerLost(1, math.nan), r"PropellerLost\.time \(s\): must be a finite number in \(-inf, inf\), got nan"),
+    case("faults", "time-inf", lambda: LossOfEffectiveness(1, math.inf, 0.5), r"LossOfEffectiveness\.time \(s\): must be a finite number in \(-inf, inf\), got inf"),
+    case("faults", "not-a-fault", _faulted(["rotor 1 at 0.5 s"]), r"faults\[0\]: expected a PropellerLost or LossOfEffectiveness, got 'rotor 1 at 0\.5 s'"),
+    case("faults", "one-fault-not-a-list", _faulted(PropellerLost(1, 0.5)), r"faults: expected a list of faults, got the one fault PropellerLost\(rotor=1, time=0\.5\)"),
+    case("faults", "ensemble-lists", lambda: simulate_ensemble([QM, QM], [None, None], [HOVER, HOVER], (0.0, 1.0), faults=[[]]), r"faults: need one list per run \(2\), got 1"),
+]
+# fmt: on
+
+
+@pytest.mark.parametrize(("make", "match"), FAULTS)
+def test_bad_fault(make, match):
+    with pytest.raises(InputError, match=match):
+        make()
+
+
 # --------------------------------------------------------------------------- scenario values
 
 H1 = load_scenario("h1-setpoint")
@@ -600,6 +635,6 @@ def test_the_end_time_saved_twice_is_kept_once_and_interp_works():
     twice = [
         np.concatenate([a, a[-1:]]) for a in (good.t, good.x, good.u, good.output, good.reference)
     ]
-    traj = trajectory(*twice, "completed", 0.0, {}, QM, None)
+    traj = trajectory(*twice, "completed", 0.0, {}, faulted_plant(QM), None)
     assert len(traj.t) == 5 and np.all(np.diff(traj.t) > 0)
     traj.to_xarray().interp(time=[0.5, 9.5])  # failed on the repeated sample

@@ -11,7 +11,9 @@ import jax
 import numpy as np
 
 from trirotor.control.base import as_controller
+from trirotor.errors import InputError
 from trirotor.model.dynamics import EulerModel, QuaternionModel
+from trirotor.model.faults import Fault, faulted_plant
 from trirotor.simulation import diffrax_backend
 from trirotor.simulation.runs import BACKENDS, Runs, prepare, record, rotor_limits
 from trirotor.simulation.steps import closed_loop_jumps
@@ -45,6 +47,7 @@ def simulate(
     settings: dict[str, Any] | None = None,
     backend: Literal["jax", "numba"] = "jax",
     jump_times: Sequence[float] = (),
+    faults: Sequence[Fault] = (),
     **options: Any,
 ) -> Trajectory | list[Trajectory]:
     """Simulate ``model`` under ``controller(t, x) -> u`` from ``x0`` over ``t_span``.
@@ -64,6 +67,9 @@ def simulate(
         jump_times: times (s) where ``controller`` is discontinuous, besides those of its
             ``reference`` (a switch): no step evaluates the law across one
             (:mod:`trirotor.simulation.steps`).
+        faults: plant faults (:class:`~trirotor.model.faults.PropellerLost`,
+            :class:`~trirotor.model.faults.LossOfEffectiveness`): from each fault's time on the
+            plant is the degraded vehicle; the steps land on the fault times.
         **options: :class:`~trirotor.simulation.runs.SimulationOptions` fields (solver, rtol,
             atol, dt, event limits, progress: a progress bar for single runs of the jax backend).
 
@@ -74,13 +80,14 @@ def simulate(
     _check_backend(backend)
     controller = as_controller(controller)
     opts, plant, x0, t0, t1, ts = prepare(model, x0, t_span, saveat, options)
+    faulted = faulted_plant(plant, faults)
     floor, ceiling = rotor_limits(x0, opts)
-    jumps = closed_loop_jumps([controller], t0, t1, jump_times)
+    jumps = closed_loop_jumps([controller], t0, t1, [*jump_times, *faulted.times.tolist()])
     x0s = np.atleast_2d(x0)
     N = len(x0s)
     runs = Runs(
-        [plant] * N, [controller] * N, x0s, t0, t1, ts, opts, [floor] * N, [ceiling] * N, jumps,
-        record(opts, plant, t0, t1, jumps, settings),
+        [faulted] * N, [controller] * N, x0s, t0, t1, ts, opts, [floor] * N, [ceiling] * N, jumps,
+        [record(opts, plant, t0, t1, jumps, settings, faults)] * N,
     )  # fmt: skip
     out = _dispatch(runs, backend, batch=x0.ndim == 2)
     return out if x0.ndim == 2 else out[0]
@@ -96,29 +103,40 @@ def simulate_ensemble(
     settings: dict[str, Any] | None = None,
     backend: Literal["jax", "numba"] = "jax",
     jump_times: Sequence[float] = (),
+    faults: Sequence[Sequence[Fault]] | None = None,
     **options: Any,
 ) -> list[Trajectory]:
     """Batch over parameters: run i simulates ``models[i]`` under ``controllers[i]`` from
     ``x0s[i]``, all in one ``jax.vmap``-ed compiled call. Models and controllers must share their
     structure (same rotor count, conventions and controller kind) and differ only in numbers, e.g.
     airframes made with ``eqx.tree_at`` and controllers designed on each. ``backend="numba"``
-    runs them in parallel on the CPU cores instead, with one parameter vector per run. Every run
-    steps onto the jump times of all (``jump_times`` and the controllers' references)."""
+    runs them in parallel on the CPU cores instead, with one parameter vector per run.
+    ``faults[i]``: run i's plant faults (see :func:`simulate`; every run needs as many distinct
+    fault times). Every run steps onto the jump times of all (``jump_times``, the controllers'
+    and the faults')."""
     _check_backend(backend)
     if not len(models) == len(controllers) == len(x0s):
         raise ValueError(
             f"models, controllers, x0s: need equal lengths, got {len(models)}, "
             f"{len(controllers)}, {len(x0s)}"
         )
+    faults = [()] * len(models) if faults is None else list(faults)
+    if len(faults) != len(models):
+        raise InputError(f"faults: need one list per run ({len(models)}), got {len(faults)}")
     controllers = [as_controller(c) for c in controllers]
     prepared = [prepare(m, x, t_span, saveat, options) for m, x in zip(models, x0s, strict=True)]
-    opts, plant, _, t0, t1, ts = prepared[0]
+    plants = [faulted_plant(p[1], f) for p, f in zip(prepared, faults, strict=True)]
+    opts, _, _, t0, t1, ts = prepared[0]
     limits = [rotor_limits(p[2], opts) for p in prepared]
-    jumps = closed_loop_jumps(controllers, t0, t1, jump_times)
+    fault_times = [t for p in plants for t in p.times.tolist()]
+    jumps = closed_loop_jumps(controllers, t0, t1, [*jump_times, *fault_times])
+    records = [
+        record(opts, p[1], t0, t1, jumps, settings, f)
+        for p, f in zip(prepared, faults, strict=True)
+    ]
     runs = Runs(
-        [p[1] for p in prepared], controllers, np.stack([p[2] for p in prepared]), t0, t1, ts,
-        opts, [f for f, _ in limits], [c for _, c in limits], jumps,
-        record(opts, plant, t0, t1, jumps, settings),
+        plants, controllers, np.stack([p[2] for p in prepared]), t0, t1, ts,
+        opts, [f for f, _ in limits], [c for _, c in limits], jumps, records,
     )  # fmt: skip
     diffrax_backend.solve_trees(runs)  # the same structure check for both backends
     return _dispatch(runs, backend, batch=False)

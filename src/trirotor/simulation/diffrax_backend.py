@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from trirotor.model.airframe import unnamed
-from trirotor.model.dynamics import QuaternionModel
+from trirotor.model.faults import FaultedPlant
 from trirotor.simulation.runs import EVENTS, Runs, SimulationOptions, trajectory
 from trirotor.simulation.steps import fixed_step_grid
 from trirotor.trajectory import Trajectory
@@ -42,7 +42,7 @@ class _RK4(diffrax.AbstractERK):
 
 
 class _Run(eqx.Module):
-    plant: QuaternionModel
+    plant: FaultedPlant
     controller: Any
     rotor_floor: jax.Array
     rotor_ceiling: jax.Array
@@ -50,11 +50,11 @@ class _Run(eqx.Module):
 
     def torques(self, t: jax.Array, x: jax.Array) -> jax.Array:
         if self.controller is None:
-            return jnp.zeros(self.plant.n_inputs)
+            return jnp.zeros(self.plant.model.n_inputs)
         return self.controller(t, x)
 
     def vector_field(self, t: jax.Array, x: jax.Array, args: Any) -> jax.Array:
-        return self.plant.F(x, self.torques(t, x))
+        return self.plant.F(t, x, self.torques(t, x))
 
     def events(self) -> dict[str, Callable]:
         o = self.options
@@ -153,7 +153,7 @@ def _trajectories(results, runs: Runs) -> list[Trajectory]:
         status = fired[0] if fired else ("max_steps" if max_steps else "completed")
         out.append(
             trajectory(
-                times[:n], ys[:n], u[:n], h[:n], r[:n], status, runs.floors[i], runs.record,
+                times[:n], ys[:n], u[:n], h[:n], r[:n], status, runs.floors[i], runs.records[i],
                 runs.plants[i], runs.controllers[i],
             )
         )  # fmt: skip
@@ -172,7 +172,7 @@ def solve_trees(runs: Runs) -> list[_Run]:
 
     Raises:
         ValueError: if the runs differ in structure (rotor count, conventions, controller
-            kind), not only in numbers.
+            kind, number of fault times), not only in numbers.
     """
     trees = [
         unnamed(_Run(p, c, jnp.asarray(f), jnp.asarray(g), runs.options))
@@ -185,7 +185,7 @@ def solve_trees(runs: Runs) -> list[_Run]:
     if any(
         jax.tree.structure(p[0]) != jax.tree.structure(parts[0][0]) or p[1] != static for p in parts
     ):
-        raise ValueError("models, controllers: every run must have the same structure")
+        raise ValueError("models, controllers, faults: every run must have the same structure")
     return trees
 
 

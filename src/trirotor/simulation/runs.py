@@ -32,6 +32,7 @@ from trirotor.model.dynamics import (
     check_euler_state,
     quaternion_state_from_euler_state,
 )
+from trirotor.model.faults import Fault, FaultedPlant
 from trirotor.trajectory import Trajectory
 
 __all__ = [
@@ -113,11 +114,13 @@ _RANGES = {
 
 @dataclass(frozen=True)
 class Runs:
-    """Validated runs for a backend: run i simulates ``plants[i]`` under ``controllers[i]`` from
-    ``x0s[i]`` (quaternion form) over (t0, t1), saving at ``ts``; ``floors`` and ``ceilings``
-    are its rotor-speed event limits, ``jumps`` the closed loops' jump times in (t0, t1]."""
+    """Validated runs for a backend: run i simulates ``plants[i]`` (the quaternion-form vehicle
+    through its faults) under ``controllers[i]`` from ``x0s[i]`` (quaternion form) over (t0, t1),
+    saving at ``ts``; ``floors`` and ``ceilings`` are its rotor-speed event limits, ``records``
+    its Trajectory's settings; ``jumps`` are the closed loops' and the faults' jump times in
+    (t0, t1]."""
 
-    plants: list[QuaternionModel]
+    plants: list[FaultedPlant]
     controllers: list[Any]
     x0s: np.ndarray
     t0: float
@@ -127,7 +130,7 @@ class Runs:
     floors: list[float]
     ceilings: list[float]
     jumps: np.ndarray
-    record: dict[str, Any]
+    records: list[dict[str, Any]]
 
 
 def prepare(
@@ -237,12 +240,16 @@ def rotor_limits(x0: np.ndarray, opts: SimulationOptions) -> tuple[float, float]
     return opts.rotor_margin * speeds, opts.max_rotor_factor * max(speeds, 1.0)
 
 
-def record(opts: SimulationOptions, plant, t0, t1, jumps, settings) -> dict[str, Any]:
-    """The settings a Trajectory records."""
+def record(
+    opts: SimulationOptions, plant, t0, t1, jumps, settings, faults: Sequence[Fault] = ()
+) -> dict[str, Any]:
+    """The settings a Trajectory records (its plant faults, if any, as ``faults``)."""
+    faulted = {"faults": [{"fault": type(f).__name__, **vars(f)} for f in faults]}
     return {
         "solver": opts.solver, "rtol": opts.rtol, "atol": opts.atol, "dt": opts.dt,
         "t_span": [t0, t1], "jump_times": jumps.tolist(), "reaction": plant.reaction,
-        "rotor_drag": plant.rotor_drag, "airframe": plant.airframe.name, **(settings or {}),
+        "rotor_drag": plant.rotor_drag, "airframe": plant.airframe.name,
+        **(faulted if faults else {}), **(settings or {}),
     }  # fmt: skip
 
 
@@ -271,21 +278,21 @@ def message(
     return f"completed at t = {t_end:.4f} s"
 
 
-def non_finite_cause(
-    plant: QuaternionModel, controller: Any, t: float, x: np.ndarray
-) -> str | None:
-    """The first non-finite quantity of the closed loop at x, at t or just after it (a law may
-    jump there): a motor torque, else a state derivative; None when all are finite."""
+def non_finite_cause(plant: FaultedPlant, controller: Any, t: float, x: np.ndarray) -> str | None:
+    """The first non-finite quantity of the closed loop at x, at t or just after it (a law or
+    the plant may jump there): a motor torque, else a state derivative; None when all are
+    finite."""
     for s in (t, float(np.nextafter(t, math.inf))):
         ts, xs = jnp.asarray(s), jnp.asarray(x)
-        u = np.zeros(plant.n_inputs) if controller is None else np.asarray(controller(ts, xs))
+        model = plant.model
+        u = np.zeros(model.n_inputs) if controller is None else np.asarray(controller(ts, xs))
         if not np.all(np.isfinite(u)):
             i = int(np.argmin(np.isfinite(u)))
-            return f"motor torque {plant.input_names[i]} = {u[i]}"
-        dx = np.asarray(plant.F(xs, jnp.asarray(u)))
+            return f"motor torque {model.input_names[i]} = {u[i]}"
+        dx = np.asarray(plant.F(ts, xs, jnp.asarray(u)))
         if not np.all(np.isfinite(dx)):
             i = int(np.argmin(np.isfinite(dx)))
-            return f"d/dt {plant.state_names[i]} = {dx[i]}"
+            return f"d/dt {model.state_names[i]} = {dx[i]}"
     return None
 
 
@@ -298,7 +305,7 @@ def trajectory(
     status: str,
     floor: float,
     settings: dict[str, Any],
-    plant: QuaternionModel,
+    plant: FaultedPlant,
     controller: Any,
 ) -> Trajectory:
     """A raw run (its finite samples) as a Trajectory, with the message of its status.

@@ -14,13 +14,14 @@ from typing import Any
 import numpy as np
 
 from trirotor.model.dynamics import QuaternionModel
+from trirotor.model.faults import FaultedPlant
 from trirotor.simulation.fast.kernels import CompiledModel, LoweredController, compile_model
 from trirotor.simulation.fast.tableaus import METHODS
 from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajectory
 from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
 
-__all__ = ["run_batch", "simulate_numba", "warm_up"]
+__all__ = ["plant_parameters", "run_batch", "simulate_numba", "warm_up"]
 
 
 def _clip_floor(t1: float) -> float:
@@ -110,14 +111,21 @@ def run_batch(
     return out
 
 
+def plant_parameters(kernels: CompiledModel, plant: FaultedPlant) -> np.ndarray:
+    """The run's plant vector p: the kernel parameters of each phase of ``plant``, then its
+    fault times (the layout the kernels' ``plant_at`` reads)."""
+    phases = [kernels.parameters(m.airframe) for m in plant.models]
+    return np.concatenate([*phases, np.asarray(plant.times, dtype=np.float64)])
+
+
 def simulate_numba(runs: Runs) -> list[Trajectory]:
     """Integrate the runs on the kernels: all share one kernel module (rotor count and
     conventions) and one controller structure."""
     plants, controllers, opts = runs.plants, runs.controllers, runs.options
-    plant = plants[0]
+    plant = plants[0].model
     kernels = compile_model(plant, controller=controllers[0])
     key = (plant.n_inputs, plant.reaction, plant.rotor_drag)
-    if any((p.n_inputs, p.reaction, p.rotor_drag) != key for p in plants):
+    if any((p.model.n_inputs, p.model.reaction, p.model.rotor_drag) != key for p in plants):
         raise ValueError("models: every run must have the same rotor count and conventions")
     cache: dict[int, LoweredController] = {}
     lowered = []
@@ -132,7 +140,7 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
     vectors: dict[int, np.ndarray] = {}
     for p in plants:
         if id(p) not in vectors:
-            vectors[id(p)] = kernels.parameters(p.airframe)
+            vectors[id(p)] = plant_parameters(kernels, p)
     ps = np.stack([vectors[id(p)] for p in plants])
     cps = np.stack([lc.params for lc in lowered])
     limits = np.array(
@@ -143,9 +151,9 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
         kernels, lowered[0], runs.x0s, ps, cps, limits, runs.ts, opts, runs.t0, runs.t1,
         runs.jumps,
     )  # fmt: skip
-    settings = {**runs.record, "backend": "numba"}
     trajectories = []
     for i in range(len(runs.x0s)):
+        settings = {**runs.records[i], "backend": "numba"}
         n = int(out["count"][i])
         r = out["r"][i, :n] if lowered[i].has_reference else np.zeros((n, 0))
         trajectories.append(

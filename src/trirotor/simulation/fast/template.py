@@ -91,6 +91,21 @@ def control(kind: int, t: float, x: np.ndarray, cp: np.ndarray, u: np.ndarray, w
             u[i] = ws[2][i]
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def plant_at(t: float, p: np.ndarray) -> np.ndarray:
+    """The plant's kernel parameters at time t. p is those of the vehicle (N_PARAMETERS), or
+    for a run with plant faults those of each phase, p_0 ... p_K, then the fault times t_1 < ...
+    < t_K (length (K + 1) N_PARAMETERS + K); phase k holds from t_k on
+    (:class:`trirotor.model.faults.FaultedPlant`)."""
+    size = N_PARAMETERS  # noqa: F821  (generated)
+    phases = (p.shape[0] + 1) // (size + 1)
+    k = 0
+    for j in range(phases - 1):
+        if t >= p[phases * size + j]:
+            k = j + 1
+    return p[k * size : (k + 1) * size]
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def field(
     kind: int,
@@ -102,9 +117,9 @@ def field(
     ws: tuple,
     out: np.ndarray,
 ) -> None:
-    """out = F(x, u(t, x); p), the closed-loop vector field."""
+    """out = F(x, u(t, x); p at t), the closed-loop vector field."""
     control(kind, t, x, cp, u, ws)
-    rhs(x, u, p, out)  # noqa: F821  (generated, see module doc)
+    rhs(x, u, plant_at(t, p), out)  # noqa: F821  (generated, see module doc)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
