@@ -83,12 +83,19 @@ def test_rk4_keeps_fourth_order_across_the_faults(hover):
 
 
 def test_ensemble_runs_have_their_own_fault_times(hover):
-    """A Monte Carlo over the fault time: run i fails at its own time and steps on all of them."""
+    """A Monte Carlo over the fault time: run i fails at its own time and steps on all of them,
+    on numba as on JAX (one vmapped solve, the fault times its leaves)."""
     plant, controller, x0 = hover
     faults = [[PropellerLost(1, 0.21)], [PropellerLost(1, 0.27)]]
-    runs = simulate_ensemble([plant] * 2, [controller] * 2, [x0] * 2, (0.0, T1), saveat=41,
-                             backend="numba", faults=faults)  # fmt: skip
-    for run, fault in zip(runs, faults, strict=True):
+    runs, refs = [
+        simulate_ensemble(
+            [plant] * 2, [controller] * 2, [x0] * 2, (0.0, T1), saveat=41, backend=b, faults=faults
+        )
+        for b in ("numba", "jax")
+    ]
+    for run, ref, fault in zip(runs, refs, faults, strict=True):
+        scale = np.abs(ref.x).max(axis=0) + 1e-3
+        assert np.max(np.abs(run.x - ref.x) / scale) < 1e-9
         single = simulate(plant, controller, x0, (0.0, T1), saveat=41, backend="numba",
                           faults=fault, jump_times=[0.21, 0.27])  # fmt: skip
         np.testing.assert_array_equal(run.x, single.x)

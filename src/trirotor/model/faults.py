@@ -6,15 +6,16 @@ the post-fault model is a model like any other, for the analyses as for the simu
 motor faults (a rotor stopped or stuck) act between the command and the motor and are laws:
 :mod:`trirotor.control.recovery`.
 
-- :class:`PropellerLost`: rotor i's thrust coefficient k_i and drag coefficient D_p,i become 0;
-  its motor still turns a bare hub. The hub keeps the rotor's spin inertia J_p,i, and the body
-  its mass m and inertia J_r: the airframe gives no split of J_p between motor and propeller,
-  and the propeller's share of m and J_r is small; keeping them keeps every state continuous
-  at t_f (no jump of Omega_i or of the angular momentum). With D_p,i = 0 nothing opposes the
-  motor torque, so a hub under a steady torque spins up without bound (the model has no
-  back-EMF), until the run's rotor-speed event stops it.
-- :class:`LossOfEffectiveness`: k_i becomes ``factor`` k_i, factor in (0, 1) (a chipped
-  propeller, a weak motor); its drag is kept.
+- :class:`PropellerLost`: rotor i's thrust coefficient k_i and drag coefficient D_p,i become 0
+  (the model has one drag coefficient per rotor, the propeller's; with ``rotor_drag="relative"``
+  it is read as friction and is zeroed all the same); its motor still turns a bare hub. The hub
+  keeps the rotor's spin inertia J_p,i, and the body its mass m and inertia J_r: the airframe
+  gives no split of J_p between motor and propeller, and the propeller's share of m and J_r is
+  small; keeping them keeps every state continuous at t_f (no jump of Omega_i or of the angular
+  momentum). With D_p,i = 0 nothing opposes the motor torque, so a hub under a steady torque
+  spins up without bound (the model has no back-EMF), until the run's rotor-speed event stops it.
+- :class:`LossOfEffectiveness`: k_i becomes ``factor`` k_i, factor in (0, 1) (a damaged
+  propeller); its drag is kept.
 
 :func:`faulted_plant` gives the plant through its faults (:class:`FaultedPlant`), the phases
 between fault times; the fault times are jumps of the vector field, and the simulators' steps

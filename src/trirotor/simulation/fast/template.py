@@ -98,6 +98,8 @@ def plant_at(t: float, p: np.ndarray) -> np.ndarray:
     < t_K (length (K + 1) N_PARAMETERS + K); phase k holds from t_k on
     (:class:`trirotor.model.faults.FaultedPlant`)."""
     size = N_PARAMETERS  # noqa: F821  (generated)
+    if p.shape[0] == size:  # no faults
+        return p
     phases = (p.shape[0] + 1) // (size + 1)
     k = 0
     for j in range(phases - 1):
