@@ -82,22 +82,36 @@ def test_rk4_keeps_fourth_order_across_the_faults(hover):
     assert all(order > 3.5 for order in orders), orders
 
 
-def test_ensemble_runs_have_their_own_fault_times(hover):
-    """A Monte Carlo over the fault time: run i fails at its own time and steps on all of them,
-    on numba as on JAX (one vmapped solve, the fault times its leaves)."""
+ENSEMBLE_FAULTS = [[PropellerLost(1, 0.21)], [PropellerLost(1, 0.27)]]
+
+
+def _ensemble(hover, backend):
     plant, controller, x0 = hover
-    faults = [[PropellerLost(1, 0.21)], [PropellerLost(1, 0.27)]]
-    runs, refs = [
-        simulate_ensemble(
-            [plant] * 2, [controller] * 2, [x0] * 2, (0.0, T1), saveat=41, backend=b, faults=faults
-        )
-        for b in ("numba", "jax")
-    ]
-    for run, ref, fault in zip(runs, refs, faults, strict=True):
-        scale = np.abs(ref.x).max(axis=0) + 1e-3
-        assert np.max(np.abs(run.x - ref.x) / scale) < 1e-9
+    return simulate_ensemble([plant] * 2, [controller] * 2, [x0] * 2, (0.0, T1), saveat=41,
+                             backend=backend, faults=ENSEMBLE_FAULTS)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def ensemble(hover):
+    """A Monte Carlo over the fault time on numba: run i fails at its own time."""
+    return _ensemble(hover, "numba")
+
+
+def test_ensemble_runs_have_their_own_fault_times(hover, ensemble):
+    """Run i of an ensemble fails at its own time and steps on all the runs' fault times."""
+    plant, controller, x0 = hover
+    for run, fault in zip(ensemble, ENSEMBLE_FAULTS, strict=True):
         single = simulate(plant, controller, x0, (0.0, T1), saveat=41, backend="numba",
                           faults=fault, jump_times=[0.21, 0.27])  # fmt: skip
         np.testing.assert_array_equal(run.x, single.x)
         assert run.settings["faults"] == single.settings["faults"]
-    assert np.abs(runs[0].x[-1] - runs[1].x[-1]).max() > 1e-3
+    assert np.abs(ensemble[0].x[-1] - ensemble[1].x[-1]).max() > 1e-3
+
+
+@pytest.mark.slow  # compiles JAX's vmapped ensemble solve (15 s here, the machine shared)
+def test_ensemble_with_fault_times_numba_equals_jax(hover, ensemble):
+    """The fault times are leaves of JAX's vmapped solve: per run, as on numba."""
+    for run, ref in zip(ensemble, _ensemble(hover, "jax"), strict=True):
+        scale = np.abs(ref.x).max(axis=0) + 1e-3
+        assert np.max(np.abs(run.x - ref.x) / scale) < 1e-9
+        assert run.settings == {**ref.settings, "backend": "numba"}

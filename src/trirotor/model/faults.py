@@ -40,10 +40,10 @@ from trirotor.model.dynamics import QuaternionModel
 __all__ = ["Fault", "FaultedPlant", "LossOfEffectiveness", "PropellerLost", "faulted_plant"]
 
 
-def _check_rotor_and_time(fault: Any) -> None:
-    name = type(fault).__name__
-    check_number(fault.rotor, f"{name}.rotor (1-based)", low=1, integer=True)
-    check_number(fault.time, f"{name}.time (s)")
+def _check(fault: Any, field: str, unit: str = "", **interval: Any) -> None:
+    """Check ``fault.field`` and keep it as a plain int or float (a JSON-able record)."""
+    name = f"{type(fault).__name__}.{field}{unit}"
+    object.__setattr__(fault, field, check_number(getattr(fault, field), name, **interval))
 
 
 def _set_rotor(airframe: Airframe, rotor: int, **values: float) -> Airframe:
@@ -57,14 +57,20 @@ def _set_rotor(airframe: Airframe, rotor: int, **values: float) -> Airframe:
 
 
 @dataclass(frozen=True)
-class PropellerLost:
-    """Rotor ``rotor`` (1-based) loses its propeller at ``time`` (s): no thrust, no drag."""
+class _RotorFault:
+    """What every plant fault has: the rotor (1-based) and the time (s) it fails at."""
 
     rotor: int
     time: float
 
     def __post_init__(self) -> None:
-        _check_rotor_and_time(self)
+        _check(self, "rotor", " (1-based)", low=1, integer=True)
+        _check(self, "time", " (s)")
+
+
+@dataclass(frozen=True)
+class PropellerLost(_RotorFault):
+    """Rotor ``rotor`` (1-based) loses its propeller at ``time`` (s): no thrust, no drag."""
 
     def degrade(self, airframe: Airframe) -> Airframe:
         """The airframe after the fault: k_i = 0 and D_p,i = 0 (J_p,i, m and J_r kept)."""
@@ -72,17 +78,14 @@ class PropellerLost:
 
 
 @dataclass(frozen=True)
-class LossOfEffectiveness:
+class LossOfEffectiveness(_RotorFault):
     """Rotor ``rotor`` (1-based) keeps ``factor`` (in (0, 1)) of its thrust from ``time`` (s)."""
 
-    rotor: int
-    time: float
     factor: float
 
     def __post_init__(self) -> None:
-        _check_rotor_and_time(self)
-        check_number(self.factor, "LossOfEffectiveness.factor", low=0.0, high=1.0,
-                     low_open=True, high_open=True)  # fmt: skip
+        super().__post_init__()
+        _check(self, "factor", low=0.0, high=1.0, low_open=True, high_open=True)
 
     def degrade(self, airframe: Airframe) -> Airframe:
         """The airframe after the fault: k_i times ``factor`` (its drag kept)."""
