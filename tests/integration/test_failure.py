@@ -3,7 +3,10 @@ force and yaw balances, symmetry, Mueller and D'Andrea's spin axis, Du et al.'s 
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import sys
+from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
@@ -15,6 +18,8 @@ from trirotor.analysis.failure import FailureError, analyze_failure
 from trirotor.cli import app
 from trirotor.model.rotation import quaternion_from_euler, rotation_matrix_from_quaternion
 from trirotor.simulation import simulate
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -98,24 +103,101 @@ def test_hexarotor_one_rotor_lost():
     assert spin_is_along_gravity(spin) < 1e-12
 
 
-def test_recovery_design_stops_rotor_3_and_is_stable(quad_one):
+@pytest.fixture(scope="module")
+def quad():
+    return QuaternionModel(preset("quadrotor"))
+
+
+@pytest.fixture(scope="module")
+def recovery_one(quad, quad_one):
+    """The scheduled recovery for rotor 1 stopped (rotor 3 stopped on purpose)."""
     from trirotor.control.recovery import recovery_hover
 
-    rec = recovery_hover(QuaternionModel(preset("quadrotor")), [1], analysis=quad_one)
+    return recovery_hover(quad, [1], analysis=quad_one)
+
+
+def test_recovery_design_stops_rotor_3_and_is_stable(quad_one, recovery_one):
+    """Every frozen LQR of the table is stable; stopped rotors get no gain and no torque; the
+    top node (spin psi_dot*, stopped rotors at rest) is the analysis' hover, found by another
+    solver (SLSQP there, Gauss-Newton here); rotor 3 is braked to rotor 1's speed."""
+    rec = recovery_one
     assert rec.stopped == (1, 3) and rec.stable and rec.hover is quad_one.restored.relaxed_hover
-    K, u_star = np.asarray(rec.controller.K), np.asarray(rec.controller.u_star)
-    assert np.all(K[[0, 2]] == 0) and np.all(u_star[[0, 2]] == 0) and np.all(u_star[[1, 3]] != 0)
+    c = rec.controller
+    K, u_star = np.asarray(c.K), np.asarray(c.u_star)
+    assert np.all(K[:, :, [0, 2]] == 0) and np.all(u_star[..., [0, 2]] == 0)
+    assert np.all(u_star[..., [1, 3]] != 0)
+    eq = rec.hover.equilibrium
+    assert float(c.rates[-1]) == eq.yaw_rate and float(c.speeds[0]) == 0.0
+    np.testing.assert_allclose(np.asarray(c.r_star)[-1, 0], eq.reduced_state, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(u_star[-1, 0], eq.torques, rtol=1e-7, atol=1e-15)
+    J_p = float(preset("quadrotor").rotors[2].spin_inertia)
+    expected = np.zeros((4, 4))
+    expected[2, 2], expected[2, 0] = J_p / 0.02, -J_p / 0.02
+    np.testing.assert_allclose(np.asarray(c.brake), expected, rtol=1e-12)
 
 
-def test_fault_and_supervisor_laws(quad_one):
+def test_frozen_hovers_balance_by_hand(recovery_one):
+    """Each frozen hover (spin rho, stopped rotors at absolute speed sigma) by hand: level, the
+    stopped rotors push k (sigma - rho)|sigma - rho| each, the working pair carries the rest
+    equally; yaw momentum H_z = J_z rho + J_p sum s changes by the drags only, so with the
+    working rotors' relative speed held (J_z + 2 J_p) rho_dot = -d_r rho - D_p (s_2 + s_4) and
+    tau_w = J_p rho_dot + D_p s_w."""
+    af = preset("quadrotor")
+    c = recovery_one.controller
+    r, u = np.asarray(c.r_star), np.asarray(c.u_star)
+    rho, sigma = np.meshgrid(np.asarray(c.rates), np.asarray(c.speeds), indexing="ij")
+    k, J_p, D_p = (
+        float(getattr(af.rotors[0], f)) for f in ("thrust_coefficient", "spin_inertia", "drag")
+    )
+    d_r, J_z, mg = float(af.body_drag[2, 2]), float(af.inertia[2, 2]), float(af.mass * af.gravity)
+    np.testing.assert_allclose(r[..., 0:10], 0.0, atol=1e-12)
+    np.testing.assert_array_equal(r[..., 10], rho)
+    Omega = r[..., 11:]
+    pair = (2,)  # the two stopped and the two working rotors
+    np.testing.assert_allclose(
+        Omega[..., [0, 2]], np.tile((sigma - rho)[..., None], pair), rtol=1e-12
+    )
+    F_stopped = k * (sigma - rho) * np.abs(sigma - rho)
+    F_working = -k * Omega[..., [1, 3]] * np.abs(Omega[..., [1, 3]])  # handedness -1
+    np.testing.assert_allclose(
+        F_working, np.tile(((mg - 2 * F_stopped) / 2)[..., None], pair), rtol=1e-9
+    )
+    s_w = Omega[..., [1, 3]] + rho[..., None]
+    rho_dot = (-d_r * rho - D_p * s_w.sum(axis=-1)) / (J_z + 2 * J_p)
+    np.testing.assert_allclose(u[..., [1, 3]], J_p * rho_dot[..., None] + D_p * s_w, rtol=1e-7)
+
+
+def test_scheduled_gains_stabilize_between_the_nodes(quad, recovery_one):
+    """The interpolated gain K(p) stabilizes the frozen linearization at points the table does
+    not hold: the geometric means of neighbouring spins, the midpoints of neighbouring speeds.
+    (Past the table's ends, where the law clips p, it does not everywhere: docs/failure.md.)"""
+    from trirotor.control.recovery import frozen_hovers
+
+    rec, c = recovery_one, recovery_one.controller
+    rates, speeds = np.asarray(c.rates), np.asarray(c.speeds)
+    between_rates = np.sqrt(rates[:-1] * rates[1:])
+    between_speeds = (speeds[:-1] + speeds[1:]) / 2
+    f = frozen_hovers(quad, rec.stopped, rec.hover.equilibrium, between_rates, between_speeds)
+    states, working = np.array(rec.feedback_states), np.array([1, 3])
+    worst = -np.inf
+    for i, rho in enumerate(between_rates):
+        for j, sigma in enumerate(between_speeds):
+            K = np.asarray(c.schedule(jnp, rho, sigma)[0])[np.ix_(working, states)]
+            A = f.A[i, j][np.ix_(states, states)]
+            B = f.B[i, j][np.ix_(states, working)]
+            worst = max(worst, np.linalg.eigvals(A - B @ K).real.max())
+    assert worst < 0
+
+
+def test_fault_and_supervisor_laws(quad, recovery_one):
     """Nominal before t_f; rotor 1's torque zero (stopped) or held (stuck) from t_f; the
     recovery law from t_f + d; both times are jumps the steps land on."""
-    from trirotor.control.recovery import Faulted, Supervisor, recovery_hover, stopped_motors
+    from trirotor.control.recovery import Faulted, Supervisor, stopped_motors
     from trirotor.control.relaxed_hover import relaxed_hover
 
-    q = QuaternionModel(preset("quadrotor"))
+    q = quad
     nominal = relaxed_hover(q).controller
-    recovery = recovery_hover(q, [1], analysis=quad_one).controller
+    recovery = recovery_one.controller
     sup = Supervisor(
         reference=nominal.reference, nominal=nominal, recovery=recovery, switch_time=0.55
     )
@@ -133,14 +215,11 @@ def test_fault_and_supervisor_laws(quad_one):
         stopped_motors(4, [5], 0.5)
 
 
-def test_recovery_law_holds_the_spinning_hover_near_it(quad_one):
+def test_recovery_law_holds_the_spinning_hover_near_it(quad, recovery_one):
     """From the two-rotor spinning hover displaced by 0.1 m and tilted by 0.05 rad, the recovery
     law on the full nonlinear model keeps the spin and holds position; rotors 2 and 4 never
-    reverse. (From the nominal hover, the transition is not solved: docs/failure.md.)"""
-    from trirotor.control.recovery import recovery_hover
-
-    q = QuaternionModel(preset("quadrotor"))
-    rec = recovery_hover(q, [1], analysis=quad_one)
+    reverse."""
+    q, rec = quad, recovery_one
     eq = rec.hover.equilibrium
     x0 = np.array(eq.quaternion_state)
     x0[6:10] = quaternion_from_euler(jnp.array([0.05, 0.0, 0.0]))
@@ -164,3 +243,56 @@ def test_trirotor_one_rotor_lost_keeps_no_hover():
     assert a.equilibrium.equilibrium.residual > 0.1 and a.flown is None and a.restored is None
     assert a.summary == "no hover remains, at rest or spinning"
     assert a.verdict.verdict == "not LAS: no equilibrium exists" and a.verdict.n_inputs == 2
+
+
+def _example():
+    """examples/rotor_failure_recovery.py as a module (its flights and acceptance metric)."""
+    name = "rotor_failure_recovery"
+    spec = importlib.util.spec_from_file_location(name, ROOT / "examples" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def flights(quad, quad_one, recovery_one):
+    """The example's module, the nominal hover LQR and the recoveries for rotor 1 and 1, 3."""
+    from trirotor.control.recovery import recovery_hover
+    from trirotor.control.relaxed_hover import relaxed_hover
+
+    pair = recovery_hover(quad, [1, 3], analysis=quad_one.restored)
+    return _example(), relaxed_hover(quad), {(1,): recovery_one, (1, 3): pair}
+
+
+@pytest.mark.parametrize("failed", [(1,), (1, 3)])
+def test_recovery_from_the_nominal_hover(quad, flights, failed):
+    """Issue 15's acceptance run: hovering, rotors ``failed`` stop at t_f = 1 s and the supervisor
+    switches 50 ms later; the position is held within 0.5 m from t_f + 5 s to t_f + 8 s, the
+    working rotors never reverse, and the spin builds as the drags allow: the first-order law
+    (J_z + 2 J_p) rho_dot = 2 D_p |Omega_w| - (d_r + 2 D_p) rho gives psi_dot* (1 - e^(-t/T))."""
+    example, nominal, designs = flights
+    rec = designs[failed]
+    assert rec.analysis.failed == failed and rec.stopped == (1, 3)
+    case = example.Case(t_f=1.0, delay=0.05, attitude=np.array([1.0, 0.0, 0.0, 0.0]))
+    (outcome,), (run,) = example.fly(quad, nominal, rec, [case])
+    assert outcome.recovered, outcome
+    assert outcome.hold_error < 0.5 and outcome.least_thrust > 0
+    af = preset("quadrotor")
+    J_p, D_p = float(af.rotors[0].spin_inertia), float(af.rotors[0].drag)
+    T = (float(af.inertia[2, 2]) + 2 * J_p) / (float(af.body_drag[2, 2]) + 2 * D_p)
+    t, x, u = np.asarray(run.t), np.asarray(run.x), np.asarray(run.u)
+    expected = rec.hover.equilibrium.yaw_rate * (1 - np.exp(-(t[-1] - case.t_f) / T))
+    np.testing.assert_allclose(x[-1, 12], expected, rtol=0.1)
+    late = t > case.t_f + case.delay + 0.5
+    np.testing.assert_allclose(x[late, 15], x[late, 13], atol=1.0)  # rotor 3 at rotor 1's speed
+    assert np.abs(u[late, 2]).max() < 1e-3 * np.abs(nominal.equilibrium.torques).max()
+
+
+@pytest.mark.slow
+def test_recovery_monte_carlo_sample(quad, flights):
+    """A seeded sample of the example's Monte Carlo (t_f in [1, 2] s, delay in [0, 100] ms,
+    attitude up to 5 deg off): the first 8 of the example's 100 runs (docs/failure.md) recover."""
+    example, nominal, designs = flights
+    outcomes, _ = example.fly(quad, nominal, designs[(1,)], example.draw_cases(8, seed=0))
+    assert all(o.recovered for o in outcomes), [o for o in outcomes if not o.recovered]
