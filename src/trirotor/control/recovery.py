@@ -5,12 +5,16 @@
   and the motors, so it is part of the law: :class:`Faulted` wraps any controller whose law gives
   torques directly, and both backends read it from the one law (``law(xp, ...)``); t_f is a jump
   time, so the simulators' steps land on it.
-- :func:`recovery_hover`: the relaxed-hover LQR of the degraded vehicle, synthesised from the
-  airframe and the failure set by :func:`trirotor.analysis.failure.analyze_failure`. Where the
+- :func:`recovery_hover`: the recovery of the degraded vehicle, synthesised from the airframe
+  and the failure set by :func:`trirotor.analysis.failure.analyze_failure`: an LQR
+  gain-scheduled on the spin and the stopped rotors' speed (:class:`ScheduledRecovery`, over the
+  :func:`frozen_hovers` between the moment of the switch and the spinning hover), since the spin
+  builds only through the drags, over many seconds, while the position must be held. Where the
   degraded hover exists only with a working rotor at zero or negative thrust, that rotor is
   stopped as well (Mueller and D'Andrea, ICRA 2014: with one propeller lost, the opposite one is
-  turned off and the vehicle spins on the remaining pair); where a non-spinning hover with margin
-  remains, it is flown (no spin where none is needed).
+  turned off and the vehicle spins on the remaining pair), braked first to the failed rotor's
+  speed; where a non-spinning hover with margin remains, it is flown (no spin where none is
+  needed).
 - :class:`Supervisor`: flies the nominal law until the failure is detected (t_f + delay), then
   the recovery law about the reference position.
 """
@@ -135,8 +139,8 @@ class ScheduledRecovery(Controller):
 
     r is the yaw-free state, s the rotors' absolute spin rates, psi_dot the spin and sigma the
     stopped rotors' mean absolute spin (they coast down by their drag, J_p / D_p, while the
-    body spins up over (J_z + sum J_p) / (d_r + sum D_p)). u*, r* and K are bilinear in p between
-    the frozen hovers of the table (:func:`frozen_hovers`), with clip and minimum only, so the
+    body spins up over (J_z + sum_w J_p) / (d_r + sum_w D_p), w working). u*, r*, K are bilinear
+    in p between the frozen hovers (:func:`frozen_hovers`), with clip and minimum only, so the
     fast path traces the law. sat clips each deviation to ``limit``. C brakes each rotor stopped
     on purpose to the failed rotors' speed: equal speeds give equal thrusts and, with both
     torques zero, stay equal, so C s vanishes once they match.
