@@ -109,6 +109,14 @@ def quad():
 
 
 @pytest.fixture(scope="module")
+def hover_lqr(quad):
+    """The intact quadrotor's hover LQR (the nominal law)."""
+    from trirotor.control.relaxed_hover import relaxed_hover
+
+    return relaxed_hover(quad)
+
+
+@pytest.fixture(scope="module")
 def recovery_one(quad, quad_one):
     """The scheduled recovery for rotor 1 stopped (rotor 3 stopped on purpose)."""
     from trirotor.control.recovery import recovery_hover
@@ -189,21 +197,19 @@ def test_scheduled_gains_stabilize_between_the_nodes(quad, recovery_one):
     assert worst < 0
 
 
-def test_fault_and_supervisor_laws(quad, recovery_one):
+def test_fault_and_supervisor_laws(hover_lqr, recovery_one):
     """Nominal before t_f; rotor 1's torque zero (stopped) or held (stuck) from t_f; the
     recovery law from t_f + d; both times are jumps the steps land on."""
     from trirotor.control.recovery import Faulted, Supervisor, stopped_motors
-    from trirotor.control.relaxed_hover import relaxed_hover
 
-    q = quad
-    nominal = relaxed_hover(q).controller
+    nominal = hover_lqr.controller
     recovery = recovery_one.controller
     sup = Supervisor(
         reference=nominal.reference, nominal=nominal, recovery=recovery, switch_time=0.55
     )
     stopped = Faulted(sup, stopped_motors(4, [1], 0.5))
     stuck = Faulted(sup, stopped_motors(4, [1], 0.5, held=[1e-4, 0, 0, 0]))
-    x = jnp.asarray(relaxed_hover(q).equilibrium.quaternion_state).at[0].set(0.1)
+    x = jnp.asarray(hover_lqr.equilibrium.quaternion_state).at[0].set(0.1)
     before, nom, rec = stopped(0.49, x), nominal(0.52, x), recovery(0.6, x)
     np.testing.assert_array_equal(before, nominal(0.49, x))
     np.testing.assert_array_equal(stopped(0.52, x), nom.at[0].set(0.0))
@@ -256,13 +262,12 @@ def _example():
 
 
 @pytest.fixture(scope="module")
-def flights(quad, quad_one, recovery_one):
+def flights(quad, quad_one, hover_lqr, recovery_one):
     """The example's module, the nominal hover LQR and the recoveries for rotor 1 and 1, 3."""
     from trirotor.control.recovery import recovery_hover
-    from trirotor.control.relaxed_hover import relaxed_hover
 
     pair = recovery_hover(quad, [1, 3], analysis=quad_one.restored)
-    return _example(), relaxed_hover(quad), {(1,): recovery_one, (1, 3): pair}
+    return _example(), hover_lqr, {(1,): recovery_one, (1, 3): pair}
 
 
 @pytest.mark.parametrize("failed", [(1,), (1, 3)])

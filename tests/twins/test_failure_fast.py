@@ -15,9 +15,11 @@ from trirotor.simulation import simulate
 
 @pytest.mark.slow  # compiles a kernel module for the new law structure (90-180 s here)
 def test_faulted_supervisor_numba_equals_jax(kernel_cache):
+    """The recovery's table is 2 x 2 here: the traced law grows with the table (8 x 4 takes
+    some 60 s to trace alone, docs/failure.md), its code does not."""
     q = QuaternionModel(preset("quadrotor"))
     nominal = relaxed_hover(q)
-    recovery = recovery_hover(q, [1]).controller
+    recovery = recovery_hover(q, [1], rate_nodes=2, speed_nodes=2).controller
     sup = Supervisor(
         reference=nominal.controller.reference,
         nominal=nominal.controller,

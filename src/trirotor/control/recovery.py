@@ -135,15 +135,16 @@ def _hats(xp: Any, s: Any, nodes: Any) -> Any:
 
 
 class ScheduledRecovery(Controller):
-    """u = u*(p) - K(p) sat(r - r*(p)) - C s, gain-scheduled on p = (psi_dot, sigma).
+    """u = u*(p) - K(p) sat(r - r*(p)) - C s, gain-scheduled on p = (omega_z, sigma).
 
-    r is the yaw-free state, s the rotors' absolute spin rates, psi_dot the spin and sigma the
-    stopped rotors' mean absolute spin (they coast down by their drag, J_p / D_p, while the
-    body spins up over (J_z + sum_w J_p) / (d_r + sum_w D_p), w working). u*, r*, K are bilinear
-    in p between the frozen hovers (:func:`frozen_hovers`), with clip and minimum only, so the
-    fast path traces the law. sat clips each deviation to ``limit``. C brakes each rotor stopped
-    on purpose to the failed rotors' speed: equal speeds give equal thrusts and, with both
-    torques zero, stay equal, so C s vanishes once they match.
+    r is the yaw-free state, s the rotors' absolute spin rates, omega_z the body's spin about its
+    z axis (psi_dot at the level frozen hovers; a plain state, which keeps the traced law small)
+    and sigma the stopped rotors' mean absolute spin (they coast down by their drag, J_p / D_p,
+    while the body spins up over (J_z + sum_w J_p) / (d_r + sum_w D_p), w working). u*, r*, K
+    are bilinear in p between the frozen hovers (:func:`frozen_hovers`), with clip and minimum
+    only, so the fast path traces the law. sat clips each deviation to ``limit``. C brakes each
+    rotor stopped on purpose to the failed rotors' speed: equal speeds give equal thrusts and,
+    with both torques zero, stay equal, so C s vanishes once they match.
     """
 
     reference: Reference
@@ -173,7 +174,7 @@ class ScheduledRecovery(Controller):
         r, r_dot = signals.reference(1)
         state, _, _ = yaw_frame_state(xp, x, r, r_dot)
         s = x[13:] + self.axes @ x[10:13]
-        K, r_star, u_star = self.schedule(xp, state[10], self.stopped @ s)
+        K, r_star, u_star = self.schedule(xp, x[12], self.stopped @ s)
         dr = xp.clip(state - r_star, -self.limit, self.limit)
         return Law(M=None, w=u_star - K @ dr - self.brake @ s, y=x[0:3] - r)
 
