@@ -37,4 +37,8 @@ def test_faulted_supervisor_numba_equals_jax(kernel_cache):
     assert np.abs(a[:, 13] - a[0, 13]).max() > 100.0  # rotor 1 did spin down
     scale = np.abs(a).max(axis=0) + 1e-3
     assert np.max(np.abs(a - b) / scale) < 1e-8
-    np.testing.assert_allclose(np.asarray(runs[1].u)[-1, [0, 2]], 0.0, atol=0)
+    u = np.asarray(runs[1].u)[-1]
+    assert u[0] == 0.0  # rotor 1 failed
+    # rotor 3, stopped on purpose, is braked to rotor 1's speed: tau_3 = -(J_p / 0.02 s) (s_3 - s_1)
+    J_p = float(q.airframe.spin_inertias[2])
+    np.testing.assert_allclose(u[2], -(J_p / 0.02) * (b[-1, 15] - b[-1, 13]), rtol=1e-9)
