@@ -295,9 +295,12 @@ def test_recovery_from_the_nominal_hover(quad, flights, failed):
 
 
 @pytest.mark.slow
-def test_recovery_monte_carlo_sample(quad, flights):
-    """A seeded sample of the example's Monte Carlo (t_f in [1, 2] s, delay in [0, 100] ms,
-    attitude up to 5 deg off): the first 8 of the example's 100 runs (docs/failure.md) recover."""
+def test_recovery_monte_carlo(quad, flights):
+    """Issue 15's Monte Carlo, as the example runs it (seed 0): 100 runs, t_f in [1, 2] s, delay
+    in [0, 100] ms, attitude up to 5 deg off; at least 95 % recover."""
     example, nominal, designs = flights
-    outcomes, _ = example.fly(quad, nominal, designs[(1,)], example.draw_cases(8, seed=0))
-    assert all(o.recovered for o in outcomes), [o for o in outcomes if not o.recovered]
+    outcomes, _ = example.fly(quad, nominal, designs[(1,)], example.draw_cases(100, seed=0))
+    recovered = sum(o.recovered for o in outcomes)
+    worst = max(o.hold_error for o in outcomes)
+    print(f"recovered {recovered}/100, worst hold error {worst:.3f} m")
+    assert recovered >= 95, [o for o in outcomes if not o.recovered]
