@@ -149,7 +149,7 @@ def test_second_process_loads_the_cached_kernels(kernel_cache):
         from trirotor import QuaternionModel, preset
         from trirotor.simulation.fast import warm_up
         k = warm_up(QuaternionModel(preset("paper")))
-        names = ("simulate_one", "simulate_batch", "rhs")
+        names = ("simulate_one", "simulate_batch", "simulate_lanes", "rhs")
         stats = {n: getattr(k.module, n).stats for n in names}
         print(json.dumps({
             "path": str(k.path), "generated": k.generated,

@@ -8,6 +8,11 @@ point operation count is ``sympy.count_ops`` summed over everything evaluated, a
 Subexpressions of the parameters alone (``J_r^-1 A``, ``A^T J_r^-1 A`` and the like) are the
 same at every evaluation; :class:`Invariants` takes them out of the kernels into derived entries
 of the parameter vector, computed once per airframe by :func:`generate_invariants`' function.
+
+Each kernel also comes as a lanes variant ``name_lanes`` (the same program, printed once more):
+every array argument holds :data:`LANES` runs, structure of arrays, element ``index`` of run l
+at ``flat[ravel(index) * LANES + l]``, and the body runs in a loop over l, which LLVM vectorizes
+(its trip count and every offset are constants).
 """
 
 from __future__ import annotations
@@ -21,9 +26,12 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from trirotor.model.newton_euler import Program
 
-__all__ = ["GeneratedKernel", "Invariants", "generate_invariants", "generate_kernel"]
+__all__ = ["LANES", "GeneratedKernel", "Invariants", "generate_invariants", "generate_kernel"]
 
 DECORATOR = '@njit(cache=True, error_model="numpy", _nrt=False)'
+LANES = 16
+"""Runs per lanes kernel call: AVX-512 takes 8 doubles, and LLVM vectorizes a loop of 16 (at 8
+it leaves the loop scalar: measured 30 ns against 9 ns per rhs evaluation at 16)."""
 
 
 class _Printer(PythonCodePrinter):
@@ -69,10 +77,12 @@ class _Printer(PythonCodePrinter):
 
 @dataclass(frozen=True)
 class GeneratedKernel:
-    """One generated function: its name, Python source and operation count after CSE."""
+    """One generated function: its name, Python source, the source of its lanes variant
+    ``name_lanes`` (module doc) and operation count after CSE."""
 
     name: str
     source: str
+    lanes: str
     flops: int
 
 
@@ -189,24 +199,47 @@ def generate_kernel(
     flops = sum(int(sp.count_ops(e)) for _, e in body) + sum(int(sp.count_ops(e)) for e in finals)
     used = set().union(*(e.free_symbols for _, e in body), *(e.free_symbols for e in finals))
     printer = _Printer({"standard": "python3", "fully_qualified_modules": True})
-    args = ", ".join([a for a, _ in inputs] + [a for a, _ in outputs])
-    lines = [DECORATOR, f"def {name}({args}):", f'    """{doc}"""']
+    reads = []  # (local name, array, element index, grid shape; () for a scalar argument)
     for array, symbols in inputs:
         grid = np.asarray(symbols, dtype=object)
         for index in np.ndindex(grid.shape):
-            if grid[index] not in used or grid[index].name == array:
-                continue
-            if grid.ndim == 0:  # a scalar argument
-                lines.append(f"    {grid[index].name} = {array}")
-            else:
-                lines.append(f"    {grid[index].name} = {array}[{', '.join(map(str, index))}]")
-    lines += [f"    {s.name} = {printer.doprint(e)}" for s, e in body]
+            if grid[index] in used and grid[index].name != array:
+                reads.append((grid[index].name, array, index, grid.shape))
+    writes = []  # (array, element index, its output array's shape, expression)
     k = 0
     for array, indices in outputs:
-        for index in indices:
-            lines.append(f"    {array}[{index}] = {printer.doprint(finals[k])}")
+        parsed = [tuple(int(i) for i in index.split(",")) for index in indices]
+        shape = tuple(max(c) + 1 for c in zip(*parsed, strict=True)) if parsed else ()
+        for index in parsed:
+            writes.append((array, index, shape, printer.doprint(finals[k])))
             k += 1
-    return GeneratedKernel(name=name, source="\n".join(lines) + "\n", flops=flops)
+    assigned = [f"{s.name} = {printer.doprint(e)}" for s, e in body]
+
+    def element(index: tuple[int, ...], shape: tuple[int, ...], lanes: bool) -> str:
+        if lanes:
+            return f"[{int(np.ravel_multi_index(index, shape)) * LANES} + l]"
+        return f"[{', '.join(map(str, index))}]"
+
+    def function(fname: str, lanes: bool, text: str) -> str:
+        pad = " " * (8 if lanes else 4)
+        lines = [DECORATOR, f"def {fname}({args}):", f'    """{text}"""']
+        if lanes:
+            lines.append("    for l in range(LANES):")
+        for local, array, index, shape in reads:
+            source = array if not shape else array + element(index, shape, lanes)
+            lines.append(f"{pad}{local} = {source}")
+        lines += [pad + a for a in assigned]
+        lines += [f"{pad}{a}{element(i, sh, lanes)} = {e}" for a, i, sh, e in writes]
+        return "\n".join(lines) + "\n"
+
+    args = ", ".join([a for a, _ in inputs] + [a for a, _ in outputs])
+    lanes_doc = f"{doc} Lanes: the arrays hold LANES runs (codegen module doc)."
+    return GeneratedKernel(
+        name=name,
+        source=function(name, False, doc),
+        lanes=function(f"{name}_lanes", True, lanes_doc),
+        flops=flops,
+    )
 
 
 def generate_invariants(name: str, invariants: Invariants, doc: str) -> str:

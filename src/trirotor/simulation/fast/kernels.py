@@ -39,7 +39,7 @@ from trirotor.simulation.fast.references import REFERENCE_SIZE
 
 __all__ = ["CompiledModel", "LoweredController", "cache_dir", "compile_model", "kernel_source"]
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 _HERE = Path(__file__).parent
 # What generates a kernel module, names and imports it (numba's cache records the module's name)
 # or is compiled into it: a change to any of them is a new key.
@@ -88,6 +88,7 @@ def kernel_source(
     """
     from trirotor.model.newton_euler import position_terms, symbolic_model
     from trirotor.simulation.fast.codegen import (  # sympy: only to generate
+        LANES,
         Invariants,
         generate_invariants,
         generate_kernel,
@@ -138,20 +139,24 @@ def kernel_source(
             f"{spec.name}: w, M (if decoupled: u = M^-1 w) and the output y (law {k}).",
             invariants,
         )  # fmt: skip
-        sources.append(kernel.source)
+        sources += [kernel.source, kernel.lanes]
         flops[f"law_{k}"] = kernel.flops
         offset = REFERENCE_SIZE + len(spec.leaves)
-        calls.append(
-            f"    {'if' if k == 1 else 'elif'} kind == {k}:\n"
-            f"        law_{k}(t, x, cp, cp[{offset}:], jet, M, w, y)"
+        calls.append((k, offset))
+
+    def dispatcher(suffix: str, lanes: int) -> str:
+        return (
+            '@njit(cache=True, error_model="numpy", _nrt=False)\n'
+            f"def law{suffix}(kind, t, x, cp, jet, M, w, y):\n"
+            f'    """w, M and y of the law ``kind`` (1, 2, ...; LAW_NAMES){suffix}."""\n'
+            + "\n".join(
+                f"    {'if' if k == 1 else 'elif'} kind == {k}:\n"
+                f"        law_{k}{suffix}(t, x, cp, cp[{offset * lanes}:], jet, M, w, y)"
+                for k, offset in calls
+            )
+            + "\n"
         )
-    dispatcher = (
-        '@njit(cache=True, error_model="numpy", _nrt=False)\n'
-        "def law(kind, t, x, cp, jet, M, w, y):\n"
-        '    """w, M and y of the law ``kind`` (1, 2, ...; LAW_NAMES)."""\n'
-        + "\n".join(calls)
-        + "\n"
-    )
+
     derived = generate_invariants(
         "kernel_parameters",
         invariants,
@@ -169,15 +174,15 @@ def kernel_source(
     }
     header = (
         "\n\n# ---------------------------------------------------------------- generated model\n"
-        f"N_ROTORS = {n}\nREACTION = {reaction!r}\nROTOR_DRAG = {rotor_drag!r}\n"
+        f"N_ROTORS = {n}\nREACTION = {reaction!r}\nROTOR_DRAG = {rotor_drag!r}\nLANES = {LANES}\n"
         f"PARAMETER_NAMES = {names!r}\nN_PARAMETERS = {len(invariants.symbols)}\n"
         f"DERIVED = {tuple(str(e) for _, e in invariants.derived)!r}\nFLOPS = {flops!r}\n"
         + "".join(f"{name} = {value!r}\n" for name, value in table.items())
         + "\n\n"
     )
     source = "\n\n".join(
-        [_read("template") + header + derived, rhs.source, terms.source, reference_source(),
-         *sources, dispatcher]
+        [_read("template") + header + derived, rhs.source, rhs.lanes, terms.source,
+         reference_source(), *sources, dispatcher("", 1), dispatcher("_lanes", LANES)]
     )  # fmt: skip
     return source, flops
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.simulation.fast.kernels import CompiledModel, LoweredController, compile_model
-from trirotor.simulation.fast.tableaus import METHODS
+from trirotor.simulation.fast.tableaus import METHODS, RK4
 from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajectory
 from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
@@ -63,10 +63,22 @@ def run_batch(
     t0: float,
     t1: float,
     jumps: np.ndarray,
+    lanes: bool | None = None,
 ) -> dict[str, np.ndarray]:
     """Integrate the runs; the raw kernel outputs (saved t, x, u, r, status, count, stats).
-    jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.simulation.steps`)."""
+    jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.simulation.steps`).
+
+    lanes: integrate the runs in lockstep, LANES at a time (``simulate_lanes``), or one by one
+    (``simulate_batch``); default: in lockstep where it applies, RK4 at a fixed step and more
+    than one run (the same results either way).
+    """
     method, settings = _settings(opts, t0, t1)
+    lockstep = method.code == RK4 and opts.dt is not None
+    if lanes and not lockstep:
+        raise ValueError(
+            f"lanes: the lanes kernel takes solver='rk4' at a fixed dt, got {opts.solver!r} "
+            f"with dt={opts.dt}"
+        )
     N, m = x0s.shape
     n = m - 13
     slots = len(ts) + 1
@@ -96,7 +108,13 @@ def run_batch(
         bool(method.fsal),
         settings,
     )
-    if N == 1:  # no thread pool: the serial kernel alone (compiled without parfors)
+    if lanes or (lanes is None and lockstep and N > 1):
+        kernels.module.simulate_lanes(
+            x0s, ps, kind, cps, method_args[0], method_args[1], settings, limits,
+            out["t"], out["x"], out["u"], out["y"], out["r"], out["status"], out["count"],
+            out["stats"],
+        )  # fmt: skip
+    elif N == 1:  # no thread pool: the serial kernel alone (compiled without parfors)
         out["status"][0], out["count"][0] = kernels.module.simulate_one(
             x0s[0], ps[0], kind, cps[0], *method_args, limits[0],
             out["t"][0], out["x"][0], out["u"][0], out["y"][0], out["r"][0], out["stats"][0],
@@ -171,7 +189,8 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
     p = kernels.parameters(plant.airframe)[None]
     limits = np.array([[0.0, math.inf, math.inf, math.inf, -math.inf]])
     opts = SimulationOptions(solver="rk4", dt=1e-3)
-    for runs in (1, 2):  # the serial kernel and the parallel batch kernel
+    # the serial kernel, the parallel batch kernel and the lanes kernel
+    for runs, lanes in ((1, None), (2, False), (2, True)):
         x0s, ps, cps = (np.repeat(a, runs, axis=0) for a in (x0, p, lowered.params[None]))
         run_batch(
             kernels,
@@ -185,6 +204,7 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
             0.0,
             1e-3,
             np.zeros(0),
+            lanes,
         )
     kernels.rhs(x0[0], np.zeros(n), p[0], np.empty(13 + n))
     return kernels

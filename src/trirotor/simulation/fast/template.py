@@ -127,8 +127,9 @@ def _rank_lost(alpha: np.ndarray, threshold: float) -> bool:
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def event(kind: int, t: float, x: np.ndarray, cp: np.ndarray, limits: np.ndarray, ws: tuple) -> int:
-    """The event that stops the run at x, or COMPLETED if none (simulate.py's events).
+def _status(kind: int, x: np.ndarray, M: np.ndarray, limits: np.ndarray) -> int:
+    """The event that stops the run at x, or COMPLETED if none (simulate.py's events); M: the
+    law's decoupling matrix at x, read if the law watches it.
 
     NaN fails every comparison, as in JAX; of several events the first in diffrax's order
     (alpha_singular, divergence, non_finite: its sorted dict keys) is reported.
@@ -145,8 +146,7 @@ def event(kind: int, t: float, x: np.ndarray, cp: np.ndarray, limits: np.ndarray
         high = max(high, a)
     singular = (not nan_rotor) and low < limits[FLOOR]
     if LAW_WATCHES[kind] and not singular:  # noqa: F821  (generated)
-        _evaluate(kind, t, x, cp, ws)
-        singular = _rank_lost(ws[1], limits[ALPHA_RCOND])
+        singular = _rank_lost(M, limits[ALPHA_RCOND])
     if singular:
         return ALPHA_SINGULAR
     position = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
@@ -161,6 +161,15 @@ def event(kind: int, t: float, x: np.ndarray, cp: np.ndarray, limits: np.ndarray
         if not math.isfinite(x[i]):
             return NON_FINITE
     return COMPLETED
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def event(kind: int, t: float, x: np.ndarray, cp: np.ndarray, limits: np.ndarray, ws: tuple) -> int:
+    """The event that stops the run at (t, x), or COMPLETED if none (:func:`_status`); the law's
+    evaluation is the next step's first stage's (memo)."""
+    if LAW_WATCHES[kind]:  # noqa: F821  (generated)
+        _evaluate(kind, t, x, cp, ws)
+    return _status(kind, x, ws[1], limits)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
@@ -502,3 +511,273 @@ def simulate_batch(
             x0s[i], ps[i], kind, cps[i], ts, jumps, code, a, b, e, c, fsal, settings, limits[i],
             out_t[i], out_x[i], out_u[i], out_y[i], out_r[i], stats[i],
         )  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------- lanes
+# LANES runs in lockstep on the shared fixed-step grid, structure of arrays: element j of lane l
+# at flat[j * LANES + l], the layout of the generated ``*_lanes`` kernels (codegen module doc).
+
+
+@njit(cache=True, error_model="numpy")
+def lanes_workspace(n_rotors: int) -> tuple:
+    """Scratch of the lanes laws: (refd, jet, M, w, y, u, memo, M1, w1, u1).
+
+    jet: each lane's r(t) and its first three derivatives (refd: the reference kernels'
+    scratch); M, w, y, u: the law's terms and the torques of every lane; M1, w1, u1: one
+    lane's 3 x 3 solve; memo[0]: the time of the references in jet (NaN: none).
+    """
+    n = n_rotors
+    L = LANES  # noqa: F821  (generated)
+    return (
+        np.zeros((12, 3)), np.zeros(12 * L), np.zeros(n * n * L), np.zeros(n * L),
+        np.zeros(3 * L), np.zeros(n * L), np.full(1, math.nan), np.zeros((n, n)), np.zeros(n),
+        np.zeros(n),
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _law_lanes(
+    kind: int, t: float, x: np.ndarray, cp: np.ndarray, refs: np.ndarray, shared: bool, ws: tuple
+) -> None:
+    """M, w, y of the law ``kind`` at (t, x) in every lane; each lane's reference (refs[l], once
+    if the lanes share it) when t is new."""
+    refd, jet, memo = ws[0], ws[1], ws[6]
+    L = LANES  # noqa: F821  (generated)
+    if t != memo[0]:
+        for l in range(L):
+            if l == 0 or not shared:
+                reference_derivatives(t, refs[l], refd)  # noqa: F821  (generated)
+            for k in range(4):
+                for i in range(3):
+                    jet[(3 * k + i) * L + l] = refd[k, i]
+        memo[0] = t
+    law_lanes(kind, t, x, cp, jet, ws[2], ws[3], ws[4])  # noqa: F821  (generated)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _drift_lanes(kind: int, x: np.ndarray, p: np.ndarray, ws: tuple, out: np.ndarray) -> None:
+    """out = F(x, u; p) in every lane, u by :func:`control`'s rule from M, w in ws."""
+    M, w, u, M1, w1, u1 = ws[2], ws[3], ws[5], ws[7], ws[8], ws[9]
+    L = LANES  # noqa: F821  (generated)
+    n = u1.shape[0]
+    if kind == NONE:
+        for j in range(n * L):
+            u[j] = 0.0
+    elif LAW_DECOUPLED[kind]:  # noqa: F821  (generated)
+        for l in range(L):
+            for i in range(n):
+                w1[i] = w[i * L + l]
+                for j in range(n):
+                    M1[i, j] = M[(i * n + j) * L + l]
+            solve3(M1, w1, u1)
+            for i in range(n):
+                u[i * L + l] = u1[i]
+    else:
+        for j in range(n * L):
+            u[j] = w[j]
+    rhs_lanes(x, u, p, out)  # noqa: F821  (generated)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _lane_status(
+    kind: int, y: np.ndarray, l: int, ws: tuple, limits: np.ndarray, xl: np.ndarray
+) -> int:
+    """:func:`_status` of lane l (its state gathered into xl, its M into ws' M1)."""
+    M, M1 = ws[2], ws[7]
+    L = LANES  # noqa: F821  (generated)
+    n = M1.shape[0]
+    for j in range(xl.shape[0]):
+        xl[j] = y[j * L + l]
+    if LAW_DECOUPLED[kind]:  # noqa: F821  (generated)
+        for i in range(n):
+            for j in range(n):
+                M1[i, j] = M[(i * n + j) * L + l]
+    return _status(kind, xl, M1, limits)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _stop_lane(
+    l: int,
+    i: int,
+    t: float,
+    code: int,
+    y: np.ndarray,
+    active: np.ndarray,
+    status: np.ndarray,
+    out_t: np.ndarray,
+    out_x: np.ndarray,
+) -> None:
+    """Run i (lane l) stops at t with status ``code``: its final slot, and its lane masked."""
+    L = LANES  # noqa: F821  (generated)
+    last = out_t.shape[1] - 1
+    status[i] = code
+    active[l] = False
+    out_t[i, last] = t
+    for j in range(out_x.shape[2]):
+        out_x[i, last, j] = y[j * L + l]
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_lanes(
+    x0s: np.ndarray,
+    ps: np.ndarray,
+    kind: int,
+    cps: np.ndarray,
+    ts: np.ndarray,
+    jumps: np.ndarray,
+    settings: np.ndarray,
+    limits: np.ndarray,
+    lo: int,
+    out_t: np.ndarray,
+    out_x: np.ndarray,
+    status: np.ndarray,
+    stats: np.ndarray,
+) -> None:
+    """Runs lo .. lo + LANES - 1 (those below N) in lockstep by RK4 on the fixed grid, each as
+    :func:`integrate` runs it with the RK4 tableau (the same operations in the same order: the
+    same bits, events, saves and final slot); lanes past N copy run lo. A run that stops
+    records its final slot and keeps its state, and its lane is masked: no longer advanced,
+    saved or counted; the block ends when every lane has stopped."""
+    N, m = x0s.shape
+    L = LANES  # noqa: F821  (generated)
+    n_save = ts.shape[0]
+    t0, t1 = settings[T0], settings[T1]
+    max_steps = int(settings[MAX_STEP_COUNT])
+    runs = min(L, N - lo)
+    y, y_new, stage, f = np.empty(m * L), np.empty(m * L), np.empty(m * L), np.empty(m * L)
+    k = np.empty((4, m * L))
+    p = np.empty(ps.shape[1] * L)
+    cp = np.empty(cps.shape[1] * L)
+    refs = np.empty((L, REFERENCE_SIZE))
+    active = np.empty(L, dtype=np.bool_)
+    for l in range(L):
+        i = lo + min(l, runs - 1)
+        active[l] = l < runs
+        for j in range(m):
+            y[j * L + l] = x0s[i, j]
+        for j in range(ps.shape[1]):
+            p[j * L + l] = ps[i, j]
+        for j in range(cps.shape[1]):
+            cp[j * L + l] = cps[i, j]
+        for j in range(REFERENCE_SIZE):
+            refs[l, j] = cps[i, j]
+    shared = True
+    for l in range(L):
+        for j in range(REFERENCE_SIZE):
+            shared = shared and refs[l, j] == refs[0, j]
+    ws = lanes_workspace(m - 13)
+    xl, y0, y1, kl = np.empty(m), np.empty(m), np.empty(m), np.empty((4, m))
+    for i in range(lo, lo + runs):
+        out_t[i, :] = math.inf
+        out_x[i, :, :] = math.inf
+        stats[i, :] = 0
+
+    if kind != NONE:  # the law at (t0, x0): the events' and the first stage's
+        _law_lanes(kind, t0, y, cp, refs, shared, ws)
+    live = False
+    for l in range(runs):
+        code = _lane_status(kind, y, l, ws, limits[lo + l], xl)
+        if code != COMPLETED:
+            _stop_lane(l, lo + l, t0, code, y, active, status, out_t, out_x)
+        live = live or active[l]
+    tprev = t0
+    tnext, done_fixed = _next_grid_end(t0, settings, 1, jumps)
+    saved = 0
+    taken = 0
+    while live and tprev < t1 and taken < max_steps:
+        h = tnext - tprev
+        t_mid = tprev + 0.5 * h
+        _drift_lanes(kind, y, p, ws, f)  # the law at (tprev, y) is the events'
+        for j in range(m * L):
+            k[0, j] = h * f[j]
+            stage[j] = y[j] + 0.5 * k[0, j]
+        if kind != NONE:
+            _law_lanes(kind, t_mid, stage, cp, refs, shared, ws)
+        _drift_lanes(kind, stage, p, ws, f)
+        for j in range(m * L):
+            k[1, j] = h * f[j]
+            stage[j] = y[j] + 0.5 * k[1, j]
+        if kind != NONE:
+            _law_lanes(kind, t_mid, stage, cp, refs, shared, ws)
+        _drift_lanes(kind, stage, p, ws, f)
+        for j in range(m * L):
+            k[2, j] = h * f[j]
+            stage[j] = y[j] + k[2, j]
+        if kind != NONE:
+            _law_lanes(kind, tnext, stage, cp, refs, shared, ws)
+        _drift_lanes(kind, stage, p, ws, f)
+        for j in range(m * L):
+            k[3, j] = h * f[j]
+            acc = (1.0 / 6.0) * k[0, j]
+            acc += (1.0 / 3.0) * k[1, j]
+            acc += (1.0 / 3.0) * k[2, j]
+            acc += (1.0 / 6.0) * k[3, j]
+            y_new[j] = y[j] + acc
+        taken += 1
+        next_t1, done_fixed = _next_grid_end(tnext, settings, done_fixed, jumps)
+        while saved < n_save and ts[saved] <= tnext:
+            s = 0.0 if tnext == tprev else (ts[saved] - tprev) / (tnext - tprev)
+            for l in range(runs):
+                if active[l]:
+                    for j in range(m):
+                        y0[j] = y[j * L + l]
+                        y1[j] = y_new[j * L + l]
+                        for q in range(4):
+                            kl[q, j] = k[q, j * L + l]
+                    interpolate(RK4, s, y0, y1, kl, out_x[lo + l, saved])
+                    out_t[lo + l, saved] = ts[saved]
+            saved += 1
+        for j in range(m):
+            for l in range(L):
+                if active[l]:
+                    y[j * L + l] = y_new[j * L + l]
+        tprev = min(tnext, t1)
+        tnext = t1 if next_t1 > settings[CLIP] else next_t1
+        if kind != NONE:
+            _law_lanes(kind, tprev, y, cp, refs, shared, ws)
+        live = False
+        for l in range(runs):
+            if active[l]:
+                stats[lo + l, 0] += 1
+                stats[lo + l, 1] += 1
+                code = _lane_status(kind, y, l, ws, limits[lo + l], xl)
+                if code != COMPLETED:
+                    _stop_lane(l, lo + l, tprev, code, y, active, status, out_t, out_x)
+                live = live or active[l]
+    for l in range(runs):
+        if active[l]:
+            code = COMPLETED if tprev >= t1 else MAX_STEPS
+            _stop_lane(l, lo + l, tprev, code, y, active, status, out_t, out_x)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def simulate_lanes(
+    x0s: np.ndarray,
+    ps: np.ndarray,
+    kind: int,
+    cps: np.ndarray,
+    ts: np.ndarray,
+    jumps: np.ndarray,
+    settings: np.ndarray,
+    limits: np.ndarray,
+    out_t: np.ndarray,
+    out_x: np.ndarray,
+    out_u: np.ndarray,
+    out_y: np.ndarray,
+    out_r: np.ndarray,
+    status: np.ndarray,
+    count: np.ndarray,
+    stats: np.ndarray,
+) -> None:
+    """:func:`simulate_batch` for RK4 on the fixed grid: blocks of LANES runs in lockstep
+    (:func:`integrate_lanes`), the blocks in parallel (numba prange), then each run's samples
+    (:func:`finish`)."""
+    N = x0s.shape[0]
+    L = LANES  # noqa: F821  (generated)
+    for b in prange((N + L - 1) // L):
+        lo = b * L
+        integrate_lanes(
+            x0s, ps, kind, cps, ts, jumps, settings, limits, lo, out_t, out_x, status, stats
+        )
+        for i in range(lo, min(lo + L, N)):
+            count[i] = finish(kind, cps[i], out_t[i], out_x[i], out_u[i], out_y[i], out_r[i])
