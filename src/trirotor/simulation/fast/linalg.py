@@ -12,15 +12,19 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["rcond3", "solve3"]
+__all__ = ["rcond3", "solve3", "solve3_entries"]
 
 
-@njit(cache=False, error_model="numpy", _nrt=False)
-def solve3(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
-    """x = A^-1 b for 3 x 3 A: Gaussian elimination with partial pivoting (as LAPACK getrf)."""
-    r0 = (A[0, 0], A[0, 1], A[0, 2], b[0])
-    r1 = (A[1, 0], A[1, 1], A[1, 2], b[1])
-    r2 = (A[2, 0], A[2, 1], A[2, 2], b[2])
+@njit(cache=False, error_model="numpy", _nrt=False, inline="always")
+def solve3_entries(
+    a00: float, a01: float, a02: float, a10: float, a11: float, a12: float, a20: float,
+    a21: float, a22: float, b0: float, b1: float, b2: float,
+) -> tuple[float, float, float]:
+    """A^-1 b for the 3 x 3 A = [[a00, a01, a02], ...]: Gaussian elimination with partial
+    pivoting (as LAPACK getrf), on scalars (the lanes kernels call it in a loop over lanes)."""
+    r0 = (a00, a01, a02, b0)
+    r1 = (a10, a11, a12, b1)
+    r2 = (a20, a21, a22, b2)
     # column 0: the first row of largest |a_i0| is the pivot
     if abs(r1[0]) > abs(r0[0]) and abs(r1[0]) >= abs(r2[0]):
         r0, r1 = r1, r0
@@ -36,9 +40,16 @@ def solve3(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
     r2 = (0.0, 0.0, r2[2] - l2 * r1[2], r2[3] - l2 * r1[3])
     x2 = r2[3] / r2[2]
     x1 = (r1[3] - r1[2] * x2) / r1[1]
-    x[0] = (r0[3] - r0[1] * x1 - r0[2] * x2) / r0[0]
-    x[1] = x1
-    x[2] = x2
+    return (r0[3] - r0[1] * x1 - r0[2] * x2) / r0[0], x1, x2
+
+
+@njit(cache=False, error_model="numpy", _nrt=False)
+def solve3(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
+    """x = A^-1 b for 3 x 3 A (:func:`solve3_entries`)."""
+    x[0], x[1], x[2] = solve3_entries(
+        A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2],
+        b[0], b[1], b[2],
+    )  # fmt: skip
 
 
 @njit(cache=False, error_model="numpy", _nrt=False)

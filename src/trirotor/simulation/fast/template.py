@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from trirotor.simulation.fast.linalg import rcond3, solve3
+from trirotor.simulation.fast.linalg import rcond3, solve3, solve3_entries
 from trirotor.simulation.fast.tableaus import RK4, interpolate
 
 NONE = 0  # the law code of zero torque; laws 1, 2, ... are generated (LAW_NAMES)
@@ -520,18 +520,17 @@ def simulate_batch(
 
 @njit(cache=True, error_model="numpy")
 def lanes_workspace(n_rotors: int) -> tuple:
-    """Scratch of the lanes laws: (refd, jet, M, w, y, u, memo, M1, w1, u1).
+    """Scratch of the lanes laws: (refd, jet, M, w, y, u, memo, M1).
 
     jet: each lane's r(t) and its first three derivatives (refd: the reference kernels'
-    scratch); M, w, y, u: the law's terms and the torques of every lane; M1, w1, u1: one
-    lane's 3 x 3 solve; memo[0]: the time of the references in jet (NaN: none).
+    scratch); M, w, y, u: the law's terms and the torques of every lane; memo[0]: the time of
+    the references in jet (NaN: none); M1: one lane's M, for its events.
     """
     n = n_rotors
     L = LANES  # noqa: F821  (generated)
     return (
         np.zeros((12, 3)), np.zeros(12 * L), np.zeros(n * n * L), np.zeros(n * L),
-        np.zeros(3 * L), np.zeros(n * L), np.full(1, math.nan), np.zeros((n, n)), np.zeros(n),
-        np.zeros(n),
+        np.zeros(3 * L), np.zeros(n * L), np.full(1, math.nan), np.zeros((n, n)),
     )  # fmt: skip
 
 
@@ -557,21 +556,18 @@ def _law_lanes(
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _drift_lanes(kind: int, x: np.ndarray, p: np.ndarray, ws: tuple, out: np.ndarray) -> None:
     """out = F(x, u; p) in every lane, u by :func:`control`'s rule from M, w in ws."""
-    M, w, u, M1, w1, u1 = ws[2], ws[3], ws[5], ws[7], ws[8], ws[9]
+    M, w, u = ws[2], ws[3], ws[5]
     L = LANES  # noqa: F821  (generated)
-    n = u1.shape[0]
+    n = u.shape[0] // L
     if kind == NONE:
         for j in range(n * L):
             u[j] = 0.0
-    elif LAW_DECOUPLED[kind]:  # noqa: F821  (generated)
-        for l in range(L):
-            for i in range(n):
-                w1[i] = w[i * L + l]
-                for j in range(n):
-                    M1[i, j] = M[(i * n + j) * L + l]
-            solve3(M1, w1, u1)
-            for i in range(n):
-                u[i * L + l] = u1[i]
+    elif LAW_DECOUPLED[kind]:  # noqa: F821  (generated: 3 x 3)
+        for l in range(L):  # one solve per lane, vectorized over the lanes
+            u[l], u[L + l], u[2 * L + l] = solve3_entries(
+                M[l], M[L + l], M[2 * L + l], M[3 * L + l], M[4 * L + l], M[5 * L + l],
+                M[6 * L + l], M[7 * L + l], M[8 * L + l], w[l], w[L + l], w[2 * L + l],
+            )  # fmt: skip
     else:
         for j in range(n * L):
             u[j] = w[j]
