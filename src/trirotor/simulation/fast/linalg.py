@@ -17,8 +17,18 @@ __all__ = ["rcond3", "solve3", "solve3_entries"]
 
 @njit(cache=False, error_model="numpy", _nrt=False, inline="always")
 def solve3_entries(
-    a00: float, a01: float, a02: float, a10: float, a11: float, a12: float, a20: float,
-    a21: float, a22: float, b0: float, b1: float, b2: float,
+    a00: float,
+    a01: float,
+    a02: float,
+    a10: float,
+    a11: float,
+    a12: float,
+    a20: float,
+    a21: float,
+    a22: float,
+    b0: float,
+    b1: float,
+    b2: float,
 ) -> tuple[float, float, float]:
     """A^-1 b for the 3 x 3 A = [[a00, a01, a02], ...]: Gaussian elimination with partial
     pivoting (as LAPACK getrf), on scalars (the lanes kernels call it in a loop over lanes)."""
