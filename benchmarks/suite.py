@@ -9,7 +9,9 @@ Cases (issue #7):
   simulator; for context also the fast path's adaptive Tsit5 at that accuracy;
 - open loop from the ``paper`` preset's spinning hover (perturbed, zero motor torque), 1 s: the
   fast path's RK4 per step against MuJoCo's RK4 (thrust and drag applied each step);
-- batched closed loop: ``h2-spiral`` from many initial states, both cores;
+- batched closed loop: ``h2-spiral`` from many initial states, both cores: the per-run batch
+  kernel against the lanes kernel (runs in lockstep), and a sweep of as many runs through a
+  2-worker Dask LocalCluster against the raw lanes kernel;
 - compile time of the fast path: first call in a fresh process, and a second process that finds
   the kernels in the disk cache;
 - achieved floating-point throughput: generated-code operation count x steps / time, against an
@@ -36,7 +38,7 @@ import numpy as np
 from benchmarks import measure
 from benchmarks.open_loop import open_loop_case, open_loop_reference
 from trirotor.simulation import simulate
-from trirotor.simulation.steps import fixed_step_count
+from trirotor.simulation.steps import closed_loop_jumps, fixed_step_count
 
 __all__ = ["SOLVE_IVP_METHODS", "Budget", "run_benchmarks"]
 
@@ -190,13 +192,58 @@ def mujoco_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) ->
     }
 
 
+def _raw_batch(X: np.ndarray, duration: float, dt: float):
+    """run(lanes) -> (seconds, raw outputs): the batch kernel alone (no Trajectory objects) on
+    ``h2-spiral`` from the states X, by the lanes kernel or the per-run one."""
+    from trirotor.simulation.fast import compile_model
+    from trirotor.simulation.fast.simulate import run_batch
+    from trirotor.simulation.runs import SimulationOptions, rotor_limits
+
+    plant, controller, _ = measure.scenario("h2-spiral")
+    kernels = compile_model(plant, controller=controller)
+    lowered = kernels.lower(controller)
+    opts = SimulationOptions(solver="rk4", dt=dt)
+    N = len(X)
+    ps = np.tile(kernels.parameters(plant.airframe), (N, 1))
+    cps = np.tile(lowered.params, (N, 1))
+    limits = np.array(
+        [[*rotor_limits(x, opts), opts.max_position, opts.max_body_rate, opts.alpha_rcond]
+         for x in X]
+    )  # fmt: skip
+    jumps = np.asarray(closed_loop_jumps([controller], 0.0, duration), dtype=float)
+    ts = np.array([0.0, duration])
+
+    def run(lanes: bool):
+        start = time.perf_counter()
+        out = run_batch(kernels, lowered, X, ps, cps, limits, ts, opts, 0.0, duration, jumps,
+                        lanes)  # fmt: skip
+        return time.perf_counter() - start, out
+
+    return run
+
+
 def fast_batch(budget: Budget) -> dict[str, Any]:
-    """``h2-spiral`` from ``budget.batch`` perturbed initial states, in parallel on all cores."""
+    """``h2-spiral`` from ``budget.batch`` perturbed initial states on all cores: the raw batch
+    kernels, per run (``simulate_batch``) and in lockstep (``simulate_lanes``), alternated, best
+    of ``budget.repeat`` each; then through ``simulate()`` (lanes, Trajectory objects
+    included)."""
     plant, controller, x0 = measure.scenario("h2-spiral")
     rng = np.random.default_rng(0)
     X = np.tile(x0, (budget.batch, 1))
     X[:, 0:3] += rng.normal(scale=0.2, size=(budget.batch, 3))
     X[:, 3:6] += rng.normal(scale=0.1, size=(budget.batch, 3))
+    steps = fixed_step_count(0.0, budget.batch_duration, budget.dt)
+    state_steps = budget.batch * steps
+    raw = _raw_batch(X, budget.batch_duration, budget.dt)
+    _raw_batch(X[:2], 0.01, budget.dt)(True)  # compiled (or loaded) before the timings
+    _raw_batch(X[:2], 0.01, budget.dt)(False)
+    best = {True: math.inf, False: math.inf}
+    outs = {}
+    for _ in range(budget.repeat):
+        for lanes in (False, True):
+            wall, outs[lanes] = raw(lanes)
+            best[lanes] = min(best[lanes], wall)
+    identical = all(np.array_equal(outs[True][k], outs[False][k]) for k in outs[False])
 
     def run():
         return simulate(
@@ -210,18 +257,82 @@ def fast_batch(budget: Budget) -> dict[str, Any]:
             backend="numba",
         )
 
-    simulate(plant, controller, X[:2], (0.0, 0.01), saveat=2, solver="rk4", dt=budget.dt,
-             backend="numba")  # fmt: skip
     wall, runs = _best_of(1, run)
-    steps = fixed_step_count(0.0, budget.batch_duration, budget.dt)
+    kernels = {
+        name: {"wall_time": best[lanes], "state_steps_per_second": state_steps / best[lanes]}
+        for name, lanes in (("per_run", False), ("lanes", True))
+    }
     return {
         "runs": budget.batch,
         "duration": budget.batch_duration,
         "steps_per_run": steps,
+        "cores": os.cpu_count(),
+        **kernels,
+        "lanes_speedup": best[False] / best[True],
+        "lanes_identical": identical,
         "completed": sum(r.status == "completed" for r in runs),
         "wall_time": wall,
-        "state_steps_per_second": budget.batch * steps / wall,
-        "cores": os.cpu_count(),
+        "state_steps_per_second": state_steps / wall,
+    }
+
+
+def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
+    """A roll x pitch sweep of ``h2-spiral`` (``budget.batch`` runs, RK4 at ``budget.dt`` over
+    ``budget.batch_duration``) through a ``workers``-worker LocalCluster on 127.0.0.1, from the
+    call of :func:`trirotor.sweeps.sweep` to its opened store; the cluster is started, and its
+    workers have loaded the kernels (a small sweep first), before the timing. Each worker is
+    one process with one numba thread (the cluster uses the cores), against the raw lanes
+    kernel on the same runs in this process."""
+    import tempfile
+
+    from distributed import Client, LocalCluster
+
+    from trirotor.sweeps import Grid, Metrics, SweepSpec, sweep
+    from trirotor.sweeps.chunk import initial_states
+    from trirotor.sweeps.plan import make_plan
+
+    side = math.isqrt(budget.batch)
+    steps = fixed_step_count(0.0, budget.batch_duration, budget.dt)
+
+    def spec(n: int, name: str) -> SweepSpec:
+        axes = tuple(Grid(f"state.{a}_deg", -10.0, 10.0, n) for a in ("roll", "pitch"))
+        overrides = {"duration": budget.batch_duration, "saveat": 11, "solver.solver": "rk4",
+                     "solver.dt": budget.dt}  # fmt: skip
+        metrics = Metrics(keep=("status", "final_position_error", "final_tilt_deg"))
+        return SweepSpec("h2-spiral", axes, overrides, metrics, side * side // 8, name)
+
+    timed = spec(side, "bench")
+    plan = make_plan(timed)
+    setup = plan.scenario.setup()
+    points = [(i, j) for i in range(side) for j in range(side)]
+    X = initial_states(plan, [setup] * len(points), points)
+    raw_wall, _ = _raw_batch(X, budget.batch_duration, budget.dt)(True)
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LocalCluster(
+            n_workers=workers, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
+            env={"NUMBA_NUM_THREADS": "1"},
+        ) as cluster,
+        Client(cluster),
+    ):  # fmt: skip
+        address = cluster.scheduler_address
+        sweep(spec(4, "warm-up"), Path(tmp) / "warm.zarr", scheduler=address)
+        start = time.perf_counter()
+        result = sweep(timed, Path(tmp) / "bench.zarr", scheduler=address)
+        wall = time.perf_counter() - start
+        completed = int((result["status"].values == 0).sum())
+    state_steps = side * side * steps
+    return {
+        "runs": side * side,
+        "steps_per_run": steps,
+        "workers": workers,
+        "runs_per_chunk": timed.runs_per_chunk,
+        "completed": completed,
+        "wall_time": wall,
+        "state_steps_per_second": state_steps / wall,
+        "raw_lanes_wall_time": raw_wall,
+        "raw_lanes_state_steps_per_second": state_steps / raw_wall,
+        "fraction_of_raw": raw_wall / wall,
     }
 
 
@@ -332,6 +443,7 @@ def run_benchmarks(*, quick: bool = False, cache: Path | None = None) -> dict[st
         / results["open_loop"]["fast"]["time_per_step"]
     )
     results["batch"] = fast_batch(budget)
+    results["sweep"] = sweep_throughput(budget)
     flops = _flops()
     per_step = 4 * flops["rhs"]
     achieved = per_step / results["open_loop"]["fast"]["time_per_step"]

@@ -111,14 +111,26 @@ def simulate_ensemble(
             f"{len(controllers)}, {len(x0s)}"
         )
     controllers = [as_controller(c) for c in controllers]
-    prepared = [prepare(m, x, t_span, saveat, options) for m, x in zip(models, x0s, strict=True)]
-    opts, plant, _, t0, t1, ts = prepared[0]
-    limits = [rotor_limits(p[2], opts) for p in prepared]
+    groups: dict[int, list[int]] = {}  # the runs of each distinct model, validated together
+    for i, m in enumerate(models):
+        groups.setdefault(id(m), []).append(i)
+    plants: list[Any] = [None] * len(models)
+    states: list[Any] = [None] * len(models)
+    for rows in groups.values():
+        try:
+            x = np.stack([np.asarray(x0s[i], dtype=float) for i in rows])
+        except (TypeError, ValueError):  # not numbers, or shapes that differ: each run's error
+            for i in rows:
+                prepare(models[i], x0s[i], t_span, saveat, options)
+            raise
+        opts, plant, x, t0, t1, ts = prepare(models[rows[0]], x, t_span, saveat, options)
+        for i, state in zip(rows, x, strict=True):
+            plants[i], states[i] = plant, state
+    limits = [rotor_limits(x, opts) for x in states]
     jumps = closed_loop_jumps(controllers, t0, t1, jump_times)
     runs = Runs(
-        [p[1] for p in prepared], controllers, np.stack([p[2] for p in prepared]), t0, t1, ts,
-        opts, [f for f, _ in limits], [c for _, c in limits], jumps,
-        record(opts, plant, t0, t1, jumps, settings),
+        plants, controllers, np.stack(states), t0, t1, ts, opts, [f for f, _ in limits],
+        [c for _, c in limits], jumps, record(opts, plants[0], t0, t1, jumps, settings),
     )  # fmt: skip
     diffrax_backend.solve_trees(runs)  # the same structure check for both backends
     return _dispatch(runs, backend, batch=False)

@@ -174,13 +174,14 @@ def solve_trees(runs: Runs) -> list[_Run]:
         ValueError: if the runs differ in structure (rotor count, conventions, controller
             kind), not only in numbers.
     """
-    trees = [
-        unnamed(_Run(p, c, jnp.asarray(f), jnp.asarray(g), runs.options))
-        for p, c, f, g in zip(
-            runs.plants, runs.controllers, runs.floors, runs.ceilings, strict=True
-        )
-    ]
-    parts = [eqx.partition(t, eqx.is_array) for t in trees]
+    built: dict[tuple, _Run] = {}  # one tree per distinct run (a sweep repeats its setups)
+    trees = []
+    for p, c, f, g in zip(runs.plants, runs.controllers, runs.floors, runs.ceilings, strict=True):
+        key = (id(p), id(c), f, g)
+        if key not in built:
+            built[key] = unnamed(_Run(p, c, jnp.asarray(f), jnp.asarray(g), runs.options))
+        trees.append(built[key])
+    parts = [eqx.partition(t, eqx.is_array) for t in built.values()]
     static = parts[0][1]
     if any(
         jax.tree.structure(p[0]) != jax.tree.structure(parts[0][0]) or p[1] != static for p in parts

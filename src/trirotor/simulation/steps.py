@@ -37,7 +37,7 @@ def closed_loop_jumps(
     times = {float(t) for t in extra}
     if not all(math.isfinite(t) for t in times):
         raise ValueError(f"jump_times: must be finite, got {sorted(times)}")
-    for controller in controllers:
+    for controller in {id(c): c for c in controllers}.values():  # each distinct one once
         law = as_controller(controller)
         if law is not None:
             times.update(law.jump_times())
