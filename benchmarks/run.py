@@ -83,12 +83,24 @@ def to_markdown(r: dict[str, Any]) -> str:
         f"{us(o['mujoco']['bare_mj_step'])}) | | {us(o['mujoco']['time_per_step'])} | "
         f"{o['mujoco']['errors']['error']:.1e} | {o['speedup_vs_mujoco']:.0f}x slower |",
     ]
-    b, c, fl = r["batch"], r["compile"], r["flops"]
+    b, sw, c, fl = r["batch"], r["sweep"], r["compile"], r["flops"]
+    rate = lambda d: f"{d['state_steps_per_second'] / 1e6:.2f} million state-steps/s"  # noqa: E731
     lines += [
         "",
         f"Batched closed loop (h2-spiral, {b['runs']} initial states x {b['steps_per_run']} RK4 "
-        f"steps, {b['cores']} cores): {b['state_steps_per_second'] / 1e6:.2f} million "
-        f"state-steps/s ({b['completed']} of {b['runs']} completed).",
+        f"steps, {b['cores']} cores), the raw kernels: lanes (runs in lockstep) "
+        f"{rate(b['lanes'])}, per-run batch {rate(b['per_run'])}: "
+        f"{b['lanes_speedup']:.2f}x, results {'identical' if b['lanes_identical'] else 'DIFFERENT'}"
+        f"; through simulate() (Trajectory objects included) {rate(b)} ({b['completed']} of "
+        f"{b['runs']} completed).",
+        f"Sweep of {sw['runs']} runs (roll x pitch, {sw['steps_per_run']} RK4 steps each) through "
+        f"a {sw['workers']}-worker Dask LocalCluster, {sw['runs_per_chunk']} runs per chunk: "
+        f"{sw['wall_time']:.2f} s, {rate(sw)} = {sw['fraction_of_raw']:.0%} of the raw lanes "
+        f"kernel on the same runs in this process ({sw['raw_lanes_wall_time']:.2f} s); "
+        f"{sw['completed']} of {sw['runs']} completed.",
+        f"Open loop: {us(o['fast']['time_per_step'])} per step = ({o['fast']['wall_time']:.4f} s "
+        f"for {o['fast']['steps']} steps - {o['fast']['one_step_call'] * 1e3:.2f} ms for one "
+        f"step, the call's overhead) / {o['fast']['steps'] - 1}.",
         f"Compile: first process {c['first_process']:.2f} s, second process (disk cache) "
         f"{c['second_process']:.2f} s.",
         f"Generated code: {fl['generated']['rhs']} flops per right-hand side, "

@@ -136,9 +136,10 @@ def fast_open_loop(
     budget: Budget, duration: float = 1.0, n_save: int = 11, timed: float = 15.0
 ) -> dict[str, Any]:
     """The fast path's RK4 on the open-loop case (zero torque): its error over ``duration``,
-    its time per step over a ``timed``-second run (so the per-call overhead of ``simulate``,
-    about a millisecond, does not count as stepping; the rotors spin down meanwhile, so the
-    rotor-floor event is set below where they get to)."""
+    its time per step from a ``timed``-second run less a one-step run, over the steps between
+    them (so the per-call overhead of ``simulate``, about half a millisecond, reported apart,
+    does not count as stepping; the rotors spin down meanwhile, so the rotor-floor event is set
+    below where they get to)."""
     plant, x0, _ = open_loop_case("paper")
     ts = np.linspace(0.0, duration, n_save)
     _, x_ref = open_loop_reference("paper", True, duration, n_save, zero_torque=True)
@@ -157,7 +158,9 @@ def fast_open_loop(
         )
 
     traj = run(duration, ts)
-    wall, long = _best_of(max(budget.repeat, 3), lambda: run(timed, 2, rotor_margin=1e-12))
+    repeat = max(budget.repeat, 3)
+    wall, long = _best_of(repeat, lambda: run(timed, 2, rotor_margin=1e-12))
+    call, _ = _best_of(repeat, lambda: run(budget.dt, 2, rotor_margin=1e-12))
     if long.status != "completed":
         raise RuntimeError(f"open-loop timing run stopped: {long.message}")
     steps = fixed_step_count(0.0, timed, budget.dt)
@@ -166,7 +169,8 @@ def fast_open_loop(
         "timed_duration": timed,
         "steps": steps,
         "wall_time": wall,
-        "time_per_step": wall / steps,
+        "one_step_call": call,
+        "time_per_step": (wall - call) / (steps - 1),
         "errors": measure.state_errors(traj.x[:n_save], x_ref),
     }
 

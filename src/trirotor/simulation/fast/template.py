@@ -102,8 +102,10 @@ def field(
     ws: tuple,
     out: np.ndarray,
 ) -> None:
-    """out = F(x, u(t, x); p), the closed-loop vector field."""
-    control(kind, t, x, cp, u, ws)
+    """out = F(x, u(t, x); p), the closed-loop vector field; at zero torque (NONE) u is left as
+    it is, zeros."""
+    if kind != NONE:
+        control(kind, t, x, cp, u, ws)
     rhs(x, u, p, out)  # noqa: F821  (generated, see module doc)
 
 
@@ -274,7 +276,7 @@ def integrate(
     sum_ = np.empty(m)
     f = np.empty(m)
     f_first = np.empty(m)
-    u = np.empty(n)
+    u = np.zeros(n)  # zero torque stays zeros (field)
     ws = workspace(n)
     for i in range(n_save + 1):
         out_t[i] = math.inf
