@@ -284,9 +284,9 @@ def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
     """A roll x pitch sweep of ``h2-spiral`` (``budget.batch`` runs, RK4 at ``budget.dt`` over
     ``budget.batch_duration``) through a ``workers``-worker LocalCluster on 127.0.0.1, from the
     call of :func:`trirotor.sweeps.sweep` to its opened store; the cluster is started, and its
-    workers have loaded the kernels (a small sweep first), before the timing. Each worker is
-    one process with one numba thread (the cluster uses the cores), against the raw lanes
-    kernel on the same runs in this process."""
+    workers have loaded the kernels (a small sweep first), before the timing. Its workers are
+    those of the embedded cluster of ``trirotor sweep`` (single-threaded processes, one numba
+    thread each); against the raw lanes kernel on the same runs in this process."""
     import tempfile
 
     from distributed import Client, LocalCluster
@@ -294,6 +294,7 @@ def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
     from trirotor.sweeps import Grid, Metrics, SweepSpec, sweep
     from trirotor.sweeps.chunk import initial_states
     from trirotor.sweeps.plan import make_plan
+    from trirotor.sweeps.run import WORKER_ENV
 
     side = math.isqrt(budget.batch)
     steps = fixed_step_count(0.0, budget.batch_duration, budget.dt)
@@ -315,7 +316,7 @@ def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
         tempfile.TemporaryDirectory() as tmp,
         LocalCluster(
             n_workers=workers, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
-            env={"NUMBA_NUM_THREADS": "1"},
+            env=WORKER_ENV,
         ) as cluster,
         Client(cluster),
     ):  # fmt: skip

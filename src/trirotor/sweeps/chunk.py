@@ -1,5 +1,9 @@
 """One Dask task: the runs of one chunk on the numba fast path, and their metrics.
 
+The chunk is one batch: at a fixed RK4 step (the sweeps' usual solver) the lanes kernel
+integrates its runs in lockstep, otherwise the per-run batch kernel
+(:func:`trirotor.simulation.fast.simulate.run_batch`).
+
 A worker builds each parameter point's plant and controller (the scenario's setup) once and
 keeps it for the later chunks of the same sweep; a sweep over initial states only is handed the
 client's setup. The kernels are loaded from the disk cache the client filled.

@@ -22,7 +22,11 @@ from trirotor.sweeps.plan import Plan, make_plan
 from trirotor.sweeps.spec import SweepSpec, load_spec
 from trirotor.sweeps.store import SweepStore, open_sweep
 
-__all__ = ["sweep"]
+__all__ = ["WORKER_ENV", "sweep"]
+
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
+"""The embedded cluster's worker environment: each single-threaded worker process runs its
+chunk's lanes kernel on one numba thread (the workers share the cores between them)."""
 
 
 def _identity(value: Plan | Setup | None) -> Plan | Setup | None:
@@ -54,7 +58,7 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[Client]:
     with (
         LocalCluster(
             n_workers=workers, threads_per_worker=1, host="127.0.0.1",
-            dashboard_address="127.0.0.1:0",
+            dashboard_address="127.0.0.1:0", env=WORKER_ENV,
         ) as cluster,
         Client(cluster) as client,
     ):  # fmt: skip
