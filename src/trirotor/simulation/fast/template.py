@@ -578,10 +578,16 @@ def _drift_lanes(kind: int, x: np.ndarray, p: np.ndarray, ws: tuple, out: np.nda
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _lane_status(
-    kind: int, y: np.ndarray, l: int, ws: tuple, limits: np.ndarray, xl: np.ndarray
+    kind: int,
+    y: np.ndarray,
+    l: int,
+    M: np.ndarray,
+    M1: np.ndarray,
+    limits: np.ndarray,
+    xl: np.ndarray,
 ) -> int:
-    """:func:`_status` of lane l (its state gathered into xl, its M into ws' M1)."""
-    M, M1 = ws[2], ws[7]
+    """:func:`_status` of lane l: its state gathered into xl, its M (lanes) into M1 (the
+    arrays, not the workspace tuple: a call per lane and step)."""
     L = LANES  # noqa: F821  (generated)
     n = M1.shape[0]
     for j in range(xl.shape[0]):
@@ -674,7 +680,7 @@ def integrate_lanes(
         _law_lanes(kind, t0, y, cp, refs, shared, ws)
     live = False
     for l in range(runs):
-        code = _lane_status(kind, y, l, ws, limits[lo + l], xl)
+        code = _lane_status(kind, y, l, ws[2], ws[7], limits[lo + l], xl)
         if code != COMPLETED:
             _stop_lane(l, lo + l, t0, code, y, active, status, out_t, out_x)
         live = live or active[l]
@@ -738,7 +744,7 @@ def integrate_lanes(
             if active[l]:
                 stats[lo + l, 0] += 1
                 stats[lo + l, 1] += 1
-                code = _lane_status(kind, y, l, ws, limits[lo + l], xl)
+                code = _lane_status(kind, y, l, ws[2], ws[7], limits[lo + l], xl)
                 if code != COMPLETED:
                     _stop_lane(l, lo + l, tprev, code, y, active, status, out_t, out_x)
                 live = live or active[l]
