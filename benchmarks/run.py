@@ -97,7 +97,8 @@ def to_markdown(r: dict[str, Any]) -> str:
         f"a {sw['workers']}-worker Dask LocalCluster, {sw['runs_per_chunk']} runs per chunk: "
         f"{sw['wall_time']:.2f} s, {rate(sw)} = {sw['fraction_of_raw']:.0%} of the raw lanes "
         f"kernel on the same runs in this process ({sw['raw_lanes_wall_time']:.2f} s); "
-        f"{sw['completed']} of {sw['runs']} completed.",
+        f"{sw['completed']} of {sw['runs']} completed; the first sweep of that shape on the "
+        f"fresh workers (loading the kernels, JAX compiling): {sw['first_sweep_wall_time']:.2f} s.",
         f"Open loop: {us(o['fast']['time_per_step'])} per step = ({o['fast']['wall_time']:.4f} s "
         f"for {o['fast']['steps']} steps - {o['fast']['one_step_call'] * 1e3:.2f} ms for one "
         f"step, the call's overhead) / {o['fast']['steps'] - 1}.",

@@ -283,8 +283,10 @@ def fast_batch(budget: Budget) -> dict[str, Any]:
 def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
     """A roll x pitch sweep of ``h2-spiral`` (``budget.batch`` runs, RK4 at ``budget.dt`` over
     ``budget.batch_duration``) through a ``workers``-worker LocalCluster on 127.0.0.1, from the
-    call of :func:`trirotor.sweeps.sweep` to its opened store; the cluster is started, and its
-    workers have loaded the kernels (a small sweep first), before the timing. Its workers are
+    call of :func:`trirotor.sweeps.sweep` to its opened store; the cluster is started before
+    the timing, and its workers have run a sweep of the same shape under another name (they
+    have loaded the kernels and JAX has compiled the chunk's per-shape helpers, initial
+    attitudes and metrics, as the raw kernel is timed compiled). Its workers are
     those of the embedded cluster of ``trirotor sweep`` (single-threaded processes, one numba
     thread each); against the raw lanes kernel on the same runs in this process."""
     import tempfile
@@ -321,7 +323,9 @@ def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
         Client(cluster),
     ):  # fmt: skip
         address = cluster.scheduler_address
-        sweep(spec(4, "warm-up"), Path(tmp) / "warm.zarr", scheduler=address)
+        start = time.perf_counter()
+        sweep(spec(side, "warm-up"), Path(tmp) / "warm.zarr", scheduler=address)
+        first = time.perf_counter() - start
         start = time.perf_counter()
         result = sweep(timed, Path(tmp) / "bench.zarr", scheduler=address)
         wall = time.perf_counter() - start
@@ -333,6 +337,7 @@ def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
         "workers": workers,
         "runs_per_chunk": timed.runs_per_chunk,
         "completed": completed,
+        "first_sweep_wall_time": first,
         "wall_time": wall,
         "state_steps_per_second": state_steps / wall,
         "raw_lanes_wall_time": raw_wall,
