@@ -280,9 +280,10 @@ def fast_batch(budget: Budget) -> dict[str, Any]:
     }
 
 
-def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
+def sweep_throughput(budget: Budget, workers: int = 2, chunks: int = 16) -> dict[str, Any]:
     """A roll x pitch sweep of ``h2-spiral`` (``budget.batch`` runs, RK4 at ``budget.dt`` over
-    ``budget.batch_duration``) through a ``workers``-worker LocalCluster on 127.0.0.1, from the
+    ``budget.batch_duration``, in about ``chunks`` chunks) through a ``workers``-worker
+    LocalCluster on 127.0.0.1, from the
     call of :func:`trirotor.sweeps.sweep` to its opened store; the cluster is started before
     the timing, and its workers have run a sweep of the same shape under another name (they
     have loaded the kernels and JAX has compiled the chunk's per-shape helpers, initial
@@ -306,7 +307,7 @@ def sweep_throughput(budget: Budget, workers: int = 2) -> dict[str, Any]:
         overrides = {"duration": budget.batch_duration, "saveat": 11, "solver.solver": "rk4",
                      "solver.dt": budget.dt}  # fmt: skip
         metrics = Metrics(keep=("status", "final_position_error", "final_tilt_deg"))
-        return SweepSpec("h2-spiral", axes, overrides, metrics, side * side // 8, name)
+        return SweepSpec("h2-spiral", axes, overrides, metrics, side * side // chunks, name)
 
     timed = spec(side, "bench")
     plan = make_plan(timed)
