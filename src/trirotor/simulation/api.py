@@ -124,19 +124,36 @@ def simulate_ensemble(
     if len(faults) != len(models):
         raise InputError(f"faults: need one list per run ({len(models)}), got {len(faults)}")
     controllers = [as_controller(c) for c in controllers]
-    prepared = [prepare(m, x, t_span, saveat, options) for m, x in zip(models, x0s, strict=True)]
-    plants = [faulted_plant(p[1], f) for p, f in zip(prepared, faults, strict=True)]
-    opts, _, _, t0, t1, ts = prepared[0]
-    limits = [rotor_limits(p[2], opts) for p in prepared]
+    groups: dict[int, list[int]] = {}  # the runs of each distinct model, validated together
+    for i, m in enumerate(models):
+        groups.setdefault(id(m), []).append(i)
+    plants: list[Any] = [None] * len(models)
+    states: list[Any] = [None] * len(models)
+    for rows in groups.values():
+        try:
+            x = np.stack([np.asarray(x0s[i], dtype=float) for i in rows])
+        except (TypeError, ValueError):  # not numbers, or shapes that differ: each run's error
+            for i in rows:
+                prepare(models[i], x0s[i], t_span, saveat, options)
+            raise
+        opts, plant, x, t0, t1, ts = prepare(models[rows[0]], x, t_span, saveat, options)
+        intact = faulted_plant(plant)  # one plant object for the group's fault-free runs
+        for i, state in zip(rows, x, strict=True):
+            plants[i] = faulted_plant(plant, faults[i]) if faults[i] else intact
+            states[i] = state
+    limits = [rotor_limits(x, opts) for x in states]
     fault_times = [t for p in plants for t in p.times.tolist()]
     jumps = closed_loop_jumps(controllers, t0, t1, [*jump_times, *fault_times])
+    intact_records: dict[int, dict[str, Any]] = {}  # one record per fault-free plant
     records = [
-        record(opts, p[1], t0, t1, jumps, settings, f)
-        for p, f in zip(prepared, faults, strict=True)
+        record(opts, p.model, t0, t1, jumps, settings, f)
+        if f
+        else intact_records.setdefault(id(p), record(opts, p.model, t0, t1, jumps, settings))
+        for p, f in zip(plants, faults, strict=True)
     ]
     runs = Runs(
-        plants, controllers, np.stack([p[2] for p in prepared]), t0, t1, ts,
-        opts, [f for f, _ in limits], [c for _, c in limits], jumps, records,
+        plants, controllers, np.stack(states), t0, t1, ts, opts, [f for f, _ in limits],
+        [c for _, c in limits], jumps, records,
     )  # fmt: skip
     diffrax_backend.solve_trees(runs)  # the same structure check for both backends
     return _dispatch(runs, backend, batch=False)

@@ -16,7 +16,7 @@ import numpy as np
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.faults import FaultedPlant
 from trirotor.simulation.fast.kernels import CompiledModel, LoweredController, compile_model
-from trirotor.simulation.fast.tableaus import METHODS
+from trirotor.simulation.fast.tableaus import METHODS, RK4
 from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajectory
 from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
@@ -64,10 +64,25 @@ def run_batch(
     t0: float,
     t1: float,
     jumps: np.ndarray,
+    lanes: bool | None = None,
 ) -> dict[str, np.ndarray]:
     """Integrate the runs; the raw kernel outputs (saved t, x, u, r, status, count, stats).
-    jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.simulation.steps`)."""
+    jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.simulation.steps`).
+
+    lanes: integrate the runs in lockstep, LANES at a time (``simulate_lanes``), or one by one
+    (``simulate_batch``); default: in lockstep where it applies, RK4 at a fixed step, more
+    than one run and no plant faults (the same results either way).
+    """
     method, settings = _settings(opts, t0, t1)
+    lockstep = method.code == RK4 and opts.dt is not None
+    if lanes and not lockstep:
+        raise ValueError(
+            f"lanes: the lanes kernel takes solver='rk4' at a fixed dt, got {opts.solver!r} "
+            f"with dt={opts.dt}"
+        )
+    faulted = ps.shape[1] != kernels.n_parameters  # phases and fault times (plant_parameters)
+    if lanes and faulted:
+        raise ValueError("lanes: the lanes kernel takes runs without plant faults")
     N, m = x0s.shape
     n = m - 13
     slots = len(ts) + 1
@@ -97,7 +112,13 @@ def run_batch(
         bool(method.fsal),
         settings,
     )
-    if N == 1:  # no thread pool: the serial kernel alone (compiled without parfors)
+    if lanes or (lanes is None and lockstep and N > 1 and not faulted):
+        kernels.module.simulate_lanes(
+            x0s, ps, kind, cps, method_args[0], method_args[1], settings, limits,
+            out["t"], out["x"], out["u"], out["y"], out["r"], out["status"], out["count"],
+            out["stats"],
+        )  # fmt: skip
+    elif N == 1:  # no thread pool: the serial kernel alone (compiled without parfors)
         out["status"][0], out["count"][0] = kernels.module.simulate_one(
             x0s[0], ps[0], kind, cps[0], *method_args, limits[0],
             out["t"][0], out["x"][0], out["u"][0], out["y"][0], out["r"][0], out["stats"][0],
@@ -179,7 +200,8 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
     p = kernels.parameters(plant.airframe)[None]
     limits = np.array([[0.0, math.inf, math.inf, math.inf, -math.inf]])
     opts = SimulationOptions(solver="rk4", dt=1e-3)
-    for runs in (1, 2):  # the serial kernel and the parallel batch kernel
+    # the serial kernel, the parallel batch kernel and the lanes kernel
+    for runs, lanes in ((1, None), (2, False), (2, True)):
         x0s, ps, cps = (np.repeat(a, runs, axis=0) for a in (x0, p, lowered.params[None]))
         run_batch(
             kernels,
@@ -193,6 +215,7 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
             0.0,
             1e-3,
             np.zeros(0),
+            lanes,
         )
     kernels.rhs(x0[0], np.zeros(n), p[0], np.empty(13 + n))
     return kernels
