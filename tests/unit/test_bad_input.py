@@ -437,6 +437,21 @@ SCENARIOS = [
     case("scenarios", "solver-unknown-key", {"solver.tolerance": 1e-3}, r"solver\.tolerance: unknown key; valid keys here are \['atol', 'dt'"),
     case("scenarios", "override-into-a-value", {"duration.x": 1.0}, r"duration\.x: duration is not a table"),
     case("scenarios", "unknown-top-key", {"colour": "red"}, r"colour: unknown key; valid keys here are"),
+    case("scenarios", "fault-rotor-does-not-exist", {"fault": {"kind": "propeller_lost", "rotors": [4], "time": 1.0}}, r"fault\.rotors: rotor\(s\) \[4\] do not exist; valid rotors are 1\.\.3"),
+    case("scenarios", "fault-all-rotors", {"fault": {"kind": "propeller_lost", "rotors": [1, 2, 3], "time": 1.0}}, r"fault\.rotors: all 3 rotors failed; at least one must work"),
+    case("scenarios", "fault-rotor-fraction", {"fault": {"kind": "propeller_lost", "rotors": [1.5], "time": 1.0}}, r"fault\.rotors: expected rotor numbers in 1\.\.3 \(1-based\), got \[1\.5\]"),
+    case("scenarios", "fault-factor-one", {"fault": {"kind": "loss_of_effectiveness", "rotors": [1], "time": 1.0, "factor": 1.0}}, r"fault\.factor: must be a finite number in \(0, 1\), got 1\.0"),
+    case("scenarios", "fault-factor-missing", {"fault": {"kind": "loss_of_effectiveness", "rotors": [1], "time": 1.0}}, r"fault\.factor: missing; a \[fault\] table needs kind, rotors and time"),
+    case("scenarios", "fault-factor-not-taken", {"fault": {"kind": "propeller_lost", "rotors": [1], "time": 1.0, "factor": 0.5}}, r"fault\.factor: only a loss_of_effectiveness fault takes it, not 'propeller_lost'"),
+    case("scenarios", "fault-kind-unknown", {"fault": {"kind": "exploded", "rotors": [1], "time": 1.0}}, r"fault\.kind: must be one of \['stopped', 'stuck', 'propeller_lost', 'loss_of_effectiveness'\], got 'exploded'"),
+    case("scenarios", "fault-time-after-end", {"fault": {"kind": "propeller_lost", "rotors": [1], "time": 30.0}}, r"fault\.time \(s\): must be a finite number in \[0, 30\), got 30\.0"),
+    case("scenarios", "fault-unknown-key", {"fault.when": 1.0}, r"fault\.when: unknown key; valid keys here are \['factor', 'kind', 'rotors', 'time', 'torque'\]"),
+    case("scenarios", "fault-motor-without-torques", {"fault": {"kind": "stopped", "rotors": [1], "time": 1.0}}, r"fault\.kind: a stopped motor acts on commanded torques, which controller\.kind 'output_zeroing' does not give; use one of \['relaxed_hover', 'recovery'\]"),
+    case("scenarios", "fault-stuck-torque-inf", {"controller.kind": "relaxed_hover", "fault": {"kind": "stuck", "rotors": [1], "time": 1.0, "torque": math.inf}}, r"fault\.torque \(N m\): must be a finite number in \(-inf, inf\), got inf"),
+    case("scenarios", "recovery-without-fault", {"controller.kind": "recovery"}, r"controller\.kind: 'recovery' needs a \[fault\] table"),
+    case("scenarios", "delay-without-recovery", {"controller.delay": 0.05}, r"controller\.delay: only controller\.kind = 'recovery' has a detection delay"),
+    case("scenarios", "delay-negative", {"controller.kind": "recovery", "controller.delay": -0.1, "fault": {"kind": "stopped", "rotors": [1], "time": 1.0}}, r"controller\.delay: must be a finite number in \[0, 1e\+09\], got -0\.1"),
+    case("scenarios", "solver-rotor-margin-zero", {"solver.rotor_margin": 0.0}, r"solver\.rotor_margin: must be a finite number in \(0, 1\), got 0\.0"),
 ]
 # fmt: on
 

@@ -2,8 +2,10 @@
 
 A scenario names the airframe and conventions, the reference (set-point h1, spiral h2, circle h3,
 optionally switched), the controller weights, the initial state (the airframe's spinning hover,
-moved and tilted), the duration and the solver. The shipped ones live in ``trirotor/scenarios/``
-(``list_scenarios()``); any file with the same keys works.
+moved and tilted), the duration and the solver, and optionally a rotor fault (``[fault]``) and
+the supervisor that recovers from it (``controller.kind = "recovery"``; docs/failure.md). The
+shipped ones live in ``trirotor/scenarios/`` (``list_scenarios()``); any file with the same keys
+works.
 """
 
 from __future__ import annotations
@@ -21,8 +23,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
+from trirotor.analysis.failure import check_failed
 from trirotor.control.output_zeroing import check_gains, output_zeroing
 from trirotor.control.outputs import PositionOutput
+from trirotor.control.recovery import (
+    Faulted,
+    RecoveryDesign,
+    Supervisor,
+    recovery_hover,
+    stopped_motors,
+)
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
 from trirotor.control.relaxed_hover import (
     BrysonLimits,
@@ -34,6 +44,7 @@ from trirotor.errors import InputError, check_number
 from trirotor.model.airframe import Airframe, resolve_airframe
 from trirotor.model.conventions import REACTIONS, ROTOR_DRAGS, Conventions
 from trirotor.model.dynamics import QuaternionModel
+from trirotor.model.faults import Fault, LossOfEffectiveness, PropellerLost
 from trirotor.model.rotation import quaternion_from_euler
 from trirotor.simulation import simulate
 from trirotor.simulation.runs import options_of
@@ -56,6 +67,7 @@ _SCHEMA: dict[str, Any] = {
     },
     "controller": {
         "kind": str, "weights": list, "poles": list, "input_weight": float, "max_error": float,
+        "delay": float,
         "limits": {
             "position": float, "velocity": float, "tilt": float, "tilt_rate": float,
             "yaw_rate": float, "rotor_speed_fraction": float, "torque_fraction": float,
@@ -63,9 +75,18 @@ _SCHEMA: dict[str, Any] = {
         },
     },
     "initial": {"position": list, "velocity": list, "tilt_deg": list, "spinning": bool},
-    "solver": {"solver": str, "rtol": float, "atol": float, "dt": float, "max_steps": int},
+    "fault": {"kind": str, "rotors": list, "time": float, "torque": float, "factor": float},
+    "solver": {
+        "solver": str, "rtol": float, "atol": float, "dt": float, "max_steps": int,
+        "rotor_margin": float,
+    },
 }  # fmt: skip
 _REQUIRED = ("name", "airframe", "duration", "reference")
+_MOTOR_FAULTS = ("stopped", "stuck")
+"""Fault kinds that act in the law (:class:`~trirotor.control.recovery.MotorFault`); the others
+change the plant (:mod:`trirotor.model.faults`)."""
+_TORQUE_LAWS = ("relaxed_hover", "recovery")
+"""Controller kinds whose laws give torques directly, which a motor fault needs."""
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 
@@ -107,7 +128,12 @@ class Setup:
     x0: np.ndarray
     hover: Equilibrium
     design: Design | None
-    """The relaxed-hover / stabilized-output-zeroing design; None for output zeroing."""
+    """The relaxed-hover / stabilized-output-zeroing design (for ``recovery``, the nominal
+    law's); None for output zeroing."""
+    recovery: RecoveryDesign | None = None
+    """The recovery law's design (``controller.kind = "recovery"``)."""
+    faults: tuple[Fault, ...] = ()
+    """The plant faults of the run (``fault.kind`` propeller_lost, loss_of_effectiveness)."""
 
 
 @dataclass(frozen=True)
@@ -203,7 +229,7 @@ class Scenario:
         c = d.get("controller", {})
         kind = c.get("kind", "output_zeroing")
         reference = self.reference()
-        design = None
+        design = recovery = None
         if kind == "output_zeroing":
             try:
                 controller = output_zeroing(
@@ -216,8 +242,10 @@ class Scenario:
                 )
             except InputError as exc:
                 raise ScenarioError(f"controller.{exc}") from None
-        elif kind in ("relaxed_hover", "stabilized_output_zeroing"):
-            make = relaxed_hover if kind == "relaxed_hover" else stabilized_output_zeroing
+        elif kind in ("relaxed_hover", "stabilized_output_zeroing", "recovery"):
+            make = (
+                stabilized_output_zeroing if kind == "stabilized_output_zeroing" else relaxed_hover
+            )
             design = make(
                 model,
                 reference,
@@ -228,10 +256,26 @@ class Scenario:
             controller = design.controller
         else:
             raise ScenarioError(
-                "controller.kind: must be output_zeroing, relaxed_hover or "
-                f"stabilized_output_zeroing, got {kind!r}"
+                "controller.kind: must be output_zeroing, relaxed_hover, "
+                f"stabilized_output_zeroing or recovery, got {kind!r}"
             )
-        return Setup(model, controller, x0, hover, design)
+        fault = d.get("fault")
+        if kind == "recovery":
+            try:
+                recovery = recovery_hover(model, fault["rotors"], reference)
+            except ValueError as exc:
+                raise ScenarioError(f"fault.rotors: {exc}") from None
+            controller = Supervisor(
+                reference=reference,
+                nominal=controller,
+                recovery=recovery.controller,
+                switch_time=fault["time"] + c.get("delay", 0.05),
+            )
+        if fault is not None and fault["kind"] in _MOTOR_FAULTS:
+            held = [fault.get("torque", 0.0)] * model.n_inputs
+            motors = stopped_motors(model.n_inputs, fault["rotors"], fault["time"], held)
+            controller = Faulted(controller, motors)
+        return Setup(model, controller, x0, hover, design, recovery, _plant_faults(fault))
 
     def run(
         self, *, progress: bool = False, backend: str = "jax", setup: Setup | None = None
@@ -241,6 +285,7 @@ class Scenario:
         setup = setup or self.setup()
         model, controller, x0 = setup.model, setup.controller, setup.x0
         d = self.data
+        fault = {"fault": d["fault"]} if "fault" in d else {}
         return simulate(
             model,
             controller,
@@ -249,9 +294,19 @@ class Scenario:
             saveat=int(d.get("saveat", 1001)),
             progress=progress,
             backend=backend,
-            settings={"scenario": self.name, "source": self.source},
+            settings={"scenario": self.name, "source": self.source, **fault},
+            faults=setup.faults,
             **dict(d.get("solver", {})),
         )
+
+
+def _plant_faults(fault: dict[str, Any] | None) -> tuple[Fault, ...]:
+    """The ``[fault]`` table's plant faults, one per failed rotor (none for a motor fault)."""
+    if fault is None or fault["kind"] in _MOTOR_FAULTS:
+        return ()
+    if fault["kind"] == "propeller_lost":
+        return tuple(PropellerLost(i, fault["time"]) for i in fault["rotors"])
+    return tuple(LossOfEffectiveness(i, fault["time"], fault["factor"]) for i in fault["rotors"])
 
 
 def _validated(data: dict[str, Any], source: str) -> Scenario:
@@ -272,7 +327,10 @@ _CHOICES = {
     ("reaction",): REACTIONS, ("rotor_drag",): ROTOR_DRAGS,
     ("reference", "kind"): ("setpoint", "spiral", "circle"),
     ("reference", "switch", "shaping"): ("step", "minimum_jerk"),
-    ("controller", "kind"): ("output_zeroing", "relaxed_hover", "stabilized_output_zeroing"),
+    ("controller", "kind"): (
+        "output_zeroing", "relaxed_hover", "stabilized_output_zeroing", "recovery",
+    ),
+    ("fault", "kind"): (*_MOTOR_FAULTS, "propeller_lost", "loss_of_effectiveness"),
 }  # fmt: skip
 _INF = float("inf")
 _NUMBERS = {
@@ -281,7 +339,7 @@ _NUMBERS = {
     ("reference", "rho"): (-1e6, 1e6, False), ("reference", "delta"): (-1e9, 1e9, False),
     ("reference", "switch", "time"): (-1e9, 1e9, False),
     ("reference", "switch", "duration"): (0.0, 1e9, True),
-    ("controller", "max_error"): (0.0, 1e6, True),
+    ("controller", "max_error"): (0.0, 1e6, True), ("controller", "delay"): (0.0, 1e9, False),
 }  # fmt: skip
 """Valid ranges of the scenario's own numbers: (low, high, low end open)."""
 _VECTORS = (("reference", "center"), ("reference", "switch", "center"), ("initial", "position"),
@@ -319,7 +377,7 @@ def _check_values(data: dict[str, Any]) -> None:
         value = _get(data, keys)
         if value is not None:
             _vector(value, ".".join(keys))
-    resolve_airframe(data["airframe"])
+    _check_fault(data, resolve_airframe(data["airframe"]).n_rotors)
     c = data.get("controller", {})
     try:
         check_gains(c.get("weights"), c.get("poles"), c.get("input_weight", 1.0))
@@ -330,6 +388,59 @@ def _check_values(data: dict[str, Any]) -> None:
         options_of(data.get("solver", {}))
     except InputError as exc:
         raise ScenarioError(f"solver.{exc}") from None
+
+
+_FAULT_EXTRAS = {"stuck": "torque", "loss_of_effectiveness": "factor"}
+"""The ``[fault]`` key each kind needs besides kind, rotors and time (no other kind takes it)."""
+
+
+def _check_fault(data: dict[str, Any], n_rotors: int) -> None:
+    """The ``[fault]`` table against the airframe's rotors, the duration and the controller."""
+    kind = _get(data, ("controller", "kind")) or "output_zeroing"
+    if kind != "recovery" and _get(data, ("controller", "delay")) is not None:
+        raise ScenarioError(
+            "controller.delay: only controller.kind = 'recovery' has a detection delay"
+        )
+    f = data.get("fault")
+    if f is None:
+        if kind == "recovery":
+            raise ScenarioError(
+                "controller.kind: 'recovery' needs a [fault] table (what it recovers from)"
+            )
+        return
+    for key in (
+        "kind",
+        "rotors",
+        "time",
+        *(v for k, v in _FAULT_EXTRAS.items() if k == f.get("kind")),
+    ):
+        if key not in f:
+            raise ScenarioError(
+                f"fault.{key}: missing; a [fault] table needs kind, rotors and time (and torque "
+                "for a stuck motor, factor for a loss of effectiveness)"
+            )
+    for k, key in _FAULT_EXTRAS.items():
+        if key in f and f["kind"] != k:
+            raise ScenarioError(f"fault.{key}: only a {k} fault takes it, not {f['kind']!r}")
+    rotors = f["rotors"]
+    if not all(isinstance(i, int) and not isinstance(i, bool) for i in rotors):
+        raise ScenarioError(
+            f"fault.rotors: expected rotor numbers in 1..{n_rotors} (1-based), got {rotors!r}"
+        )
+    try:
+        check_failed(n_rotors, rotors)
+    except InputError as exc:
+        raise ScenarioError(f"fault.rotors: {str(exc).removeprefix('failed: ')}") from None
+    check_number(f["time"], "fault.time (s)", low=0.0, high=float(data["duration"]), high_open=True)
+    if "torque" in f:
+        check_number(f["torque"], "fault.torque (N m)")
+    if "factor" in f:
+        check_number(f["factor"], "fault.factor", low=0.0, high=1.0, low_open=True, high_open=True)
+    if f["kind"] in _MOTOR_FAULTS and kind not in _TORQUE_LAWS:
+        raise ScenarioError(
+            f"fault.kind: a {f['kind']} motor acts on commanded torques, which controller.kind "
+            f"{kind!r} does not give; use one of {list(_TORQUE_LAWS)}"
+        )
 
 
 def _shipped() -> dict[str, Path]:
