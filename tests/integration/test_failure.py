@@ -304,3 +304,36 @@ def test_recovery_monte_carlo(quad, flights):
     worst = max(o.hold_error for o in outcomes)
     print(f"recovered {recovered}/100, worst hold error {worst:.3f} m")
     assert recovered >= 95, [o for o in outcomes if not o.recovered]
+
+
+@pytest.mark.slow
+def test_quadrotor_rotor_failure_scenario_through_the_cli(tmp_path, quad_one):
+    """``trirotor simulate quadrotor-rotor-failure`` (3 s of its 9): rotor 1's motor gives no
+    torque from t_f = 1 s, rotor 3 is braked to rotor 1's speed once the supervisor switches
+    (t_f + 50 ms), the position stays within 0.5 m, rotors 2 and 4 keep pushing, and the spin
+    builds as the drags allow (first-order law, as in the acceptance run); ``trirotor view``
+    draws the run."""
+    from trirotor.trajectory import Trajectory
+
+    runner = CliRunner()
+    args = ["simulate", "quadrotor-rotor-failure", "--out", str(tmp_path), "--set", "duration=3"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    path = tmp_path / "quadrotor-rotor-failure.nc"
+    run = Trajectory.load(path)
+    assert run.status == "completed", run.message
+    assert run.settings["fault"] == {"kind": "stopped", "rotors": [1], "time": 1.0}
+    t, x, u = np.asarray(run.t), np.asarray(run.x), np.asarray(run.u)
+    assert np.all(u[t >= 1.0, 0] == 0) and np.all(u[t < 1.0, 0] != 0)
+    late = t > 1.55
+    np.testing.assert_allclose(x[late, 15], x[late, 13], atol=1.0)
+    assert np.linalg.norm(x[:, 0:3], axis=1).max() < 0.5
+    af = preset("quadrotor")
+    assert (np.asarray(af.handedness)[[1, 3]] * x[:, [14, 16]]).min() > 0
+    J_p, D_p = float(af.rotors[0].spin_inertia), float(af.rotors[0].drag)
+    T = (float(af.inertia[2, 2]) + 2 * J_p) / (float(af.body_drag[2, 2]) + 2 * D_p)
+    spin = quad_one.restored.relaxed_hover.equilibrium.yaw_rate
+    np.testing.assert_allclose(x[-1, 12], spin * (1 - np.exp(-(t[-1] - 1.0) / T)), rtol=0.1)
+    page = tmp_path / "view.html"
+    result = runner.invoke(app, ["view", str(path), "--out", str(page)])
+    assert result.exit_code == 0 and page.stat().st_size > 0, result.output

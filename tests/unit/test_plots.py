@@ -47,6 +47,8 @@ def texts(fig):
         plots.fig4_time_histories,
         plots.fig5_circle_time_histories,
         plots.fig6_circle_3d,
+        plots.failure_trajectory_3d,
+        plots.failure_time_histories,
     ],
 )
 def test_paper_figures_are_real_labelled_images(make, tmp_path):
@@ -59,6 +61,20 @@ def test_paper_figures_are_real_labelled_images(make, tmp_path):
     assert image.shape[:2] == (round(h), round(w)) and image.std() > 0.01
     fig.savefig(tmp_path / "fig.svg")
     assert (tmp_path / "fig.svg").read_text().startswith("<?xml")
+
+
+def test_failure_figure_adds_tilt_and_spin_and_marks_the_switch():
+    """The failure figure has the spin-rate panel, the tilt curve (a 90 deg turn about x here)
+    and the run's jump times dotted; the paper's figure has none of them."""
+    run = synthetic()
+    run.x[:, 6:10] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]
+    run.settings["jump_times"] = [1.0, 1.05]
+    fig = plots.failure_time_histories(run)
+    assert "spin rate (rad/s)" in texts(fig) and len(fig.axes) == 5
+    tilt = next(li for li in fig.axes[1].lines if li.get_label() == "tilt of body z")
+    np.testing.assert_allclose(tilt.get_ydata(), 90.0, atol=1e-9)
+    assert sum(list(li.get_xdata()) == [1.05, 1.05] for li in fig.axes[4].lines) == 1
+    assert len(plots.fig4_time_histories(run).axes) == 4
 
 
 def test_figures_of_an_early_end_say_why():

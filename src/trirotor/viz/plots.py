@@ -23,6 +23,8 @@ from trirotor.viz.sweep_figures import (
 
 __all__ = [
     "basin_map_figure",
+    "failure_time_histories",
+    "failure_trajectory_3d",
     "fig3_trajectory_3d",
     "fig4_time_histories",
     "fig5_circle_time_histories",
@@ -101,9 +103,12 @@ def _trajectory_3d(traj: Trajectory, title: str) -> Figure:
     return fig
 
 
-def _time_histories(traj: Trajectory, title: str) -> Figure:
-    fig = Figure(figsize=(9, 10), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True)
+def _time_histories(traj: Trajectory, title: str, *, failure: bool = False) -> Figure:
+    """Position, attitude, rotor speeds, torques; ``failure``: the tilt of body z from the
+    vertical instead of the trirotor's upright angles, a spin-rate panel, and the run's jump
+    times (t_f, the supervisor's switch) marked."""
+    fig = Figure(figsize=(9, 12 if failure else 10), layout="constrained")
+    axes = fig.subplots(5 if failure else 4, 1, sharex=True)
     t = traj.t
     colors = ("tab:blue", "tab:orange", "tab:green")
     for i, (name, c) in enumerate(zip("xyz", colors, strict=True)):
@@ -115,7 +120,15 @@ def _time_histories(traj: Trajectory, title: str) -> Figure:
     eta = np.degrees(traj.euler)
     for i, (name, c) in enumerate(zip(("phi", "theta"), colors, strict=False)):
         axes[1].plot(t, eta[:, i], color=c, label=name)
-        axes[1].axhline(UPRIGHT_DEG[i], color=c, ls=":", lw=0.8, label=f"{name} upright")
+        if not failure:
+            axes[1].axhline(UPRIGHT_DEG[i], color=c, ls=":", lw=0.8, label=f"{name} upright")
+    if failure:
+        q = traj.quaternion  # body z . e_z = 1 - 2 (q_x^2 + q_y^2)
+        tilt = np.degrees(np.arccos(np.clip(1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0)))
+        axes[1].plot(t, tilt, color="black", label="tilt of body z")
+        axes[4].plot(t, traj.body_rates[:, 2], color="tab:purple", label="omega_z")
+        axes[4].set_ylabel("spin rate (rad/s)")
+        axes[4].legend(fontsize=8, loc="upper left")
     axes[1].set_ylabel("attitude (deg)")
     axes[1].legend(ncol=4, fontsize=8, loc="upper left")
     for i in range(traj.n_rotors):
@@ -125,11 +138,13 @@ def _time_histories(traj: Trajectory, title: str) -> Figure:
     axes[3].set_ylabel("motor torque (N m)")
     axes[2].legend(ncol=6, fontsize=8, loc="upper left")
     axes[3].legend(ncol=6, fontsize=8, loc="upper left")
-    axes[3].set_xlabel("time (s)")
+    axes[-1].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
         if traj.status != "completed":
             ax.axvline(traj.t_end, color="crimson", lw=1.0)
+        for jump in traj.settings.get("jump_times", []) if failure else ():
+            ax.axvline(jump, color="gray", ls=":", lw=0.8)
     fig.suptitle(_titled(title, traj))
     _early_end(fig, traj)
     return fig
@@ -155,6 +170,17 @@ def fig5_circle_time_histories(traj: Trajectory) -> Figure:
 def fig6_circle_3d(traj: Trajectory) -> Figure:
     """Paper Fig. 6: the circle motion in 3D."""
     return _trajectory_3d(traj, "Uniform circle motion (Fig. 6)")
+
+
+def failure_trajectory_3d(traj: Trajectory) -> Figure:
+    """The 3D path of a rotor-failure recovery."""
+    return _trajectory_3d(traj, "Rotor-failure recovery: path")
+
+
+def failure_time_histories(traj: Trajectory) -> Figure:
+    """A rotor-failure recovery: position, attitude and tilt, rotor speeds, torques, spin rate;
+    the fault time and the supervisor's switch (the run's jump times) dotted."""
+    return _time_histories(traj, "Rotor-failure recovery: time histories", failure=True)
 
 
 def zero_dynamics_map_figure(
