@@ -241,14 +241,21 @@ def test_recovery_law_holds_the_spinning_hover_near_it(quad, recovery_one):
 
 
 @pytest.mark.slow
-def test_trirotor_one_rotor_lost_keeps_no_hover():
+def test_trirotor_one_rotor_lost_keeps_no_hover(tmp_path):
     """The paper's trirotor with rotor 1 stopped has 2 inputs: no hover remains, at rest or
-    spinning, and the verdict says no equilibrium exists."""
+    spinning, and the verdict says no equilibrium exists; the scenario trirotor-rotor-failure
+    says so in one line, exit 2, and writes nothing."""
     a = analyze_failure(EulerModel(preset("paper")), [1])
     assert not a.equilibrium.solves and not a.relaxed_hover.solves
     assert a.equilibrium.equilibrium.residual > 0.1 and a.flown is None and a.restored is None
     assert a.summary == "no hover remains, at rest or spinning"
     assert a.verdict.verdict == "not LAS: no equilibrium exists" and a.verdict.n_inputs == 2
+    args = ["simulate", "trirotor-rotor-failure", "--out", str(tmp_path)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2 and list(tmp_path.iterdir()) == []
+    assert (
+        result.stderr == f"error: fault.rotors: failed [1]: no hover to recover to: {a.summary}\n"
+    )
 
 
 def _example():

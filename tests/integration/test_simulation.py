@@ -209,7 +209,14 @@ def test_fast_circles_lose_a_rotor(stable):
 def test_every_shipped_scenario_runs(tmp_path, kernel_cache):
     names = list_scenarios()
     assert {"h1-setpoint", "h2-spiral", "h3-circle", "h1-paper-airframe"} <= set(names)
-    for name in names:
+    # the rotor failures fly on JAX in test_failure.py: numba would trace each recovery table
+    # for about a minute (docs/failure.md)
+    failures = {n for n in names if "fault" in load_scenario(n).data}
+    assert failures == {
+        "quadrotor-rotor-failure", "quadrotor-two-opposing-failed", "hexarotor-rotor-failure",
+        "trirotor-rotor-failure",
+    }  # fmt: skip
+    for name in sorted(set(names) - failures):
         # the numba path: the run's kernels serve every scenario (a JAX run compiles each one)
         sc = load_scenario(name).with_overrides({"duration": 2.0, "saveat": 21})
         traj = sc.run(backend="numba")

@@ -82,6 +82,7 @@ CASES = [
     case("cli", "set-max-steps-zero", ["simulate", "h1-setpoint", "--set", "solver.max_steps=0"], r"solver\.max_steps: must be an integer in \[1, 1e\+09\], got 0"),
     case("cli", "set-unknown-key", ["simulate", "h1-setpoint", "--set", "colour=red"], r"colour: unknown key; valid keys here are"),
     case("cli", "set-name-escapes", ["simulate", "h1-setpoint", "--set", "name='../x'"], r"name: must be letters, digits"),
+    case("cli", "set-fault-rotor-missing", ["simulate", "quadrotor-rotor-failure", "--set", "fault.rotors=[5]"], r"fault\.rotors: rotor\(s\) \[5\] do not exist; valid rotors are 1\.\.4"),
     case("cli", "set-binary-airframe", ["simulate", "h1-setpoint", "--set", "airframe='{bin}'"], r"not an airframe TOML file \(not UTF-8 text\)"),
     case("cli", "set-center-short", ["simulate", "h3-circle", "--set", "reference.center=[1,2]"], r"reference\.center: expected 3 finite numbers, got \[1, 2\]"),
     case("cli", "set-kind-unknown", ["simulate", "h1-setpoint", "--set", "controller.kind=pid"], r"controller\.kind: must be one of \['output_zeroing'"),

@@ -230,6 +230,12 @@ class Scenario:
         kind = c.get("kind", "output_zeroing")
         reference = self.reference()
         design = recovery = None
+        fault = d.get("fault")
+        if kind == "recovery":  # first: where no hover remains, say so before other work
+            try:
+                recovery = recovery_hover(model, fault["rotors"], reference)
+            except ValueError as exc:
+                raise ScenarioError(f"fault.rotors: {exc}") from None
         if kind == "output_zeroing":
             try:
                 controller = output_zeroing(
@@ -259,12 +265,7 @@ class Scenario:
                 "controller.kind: must be output_zeroing, relaxed_hover, "
                 f"stabilized_output_zeroing or recovery, got {kind!r}"
             )
-        fault = d.get("fault")
-        if kind == "recovery":
-            try:
-                recovery = recovery_hover(model, fault["rotors"], reference)
-            except ValueError as exc:
-                raise ScenarioError(f"fault.rotors: {exc}") from None
+        if recovery is not None:
             controller = Supervisor(
                 reference=reference,
                 nominal=controller,
@@ -408,12 +409,8 @@ def _check_fault(data: dict[str, Any], n_rotors: int) -> None:
                 "controller.kind: 'recovery' needs a [fault] table (what it recovers from)"
             )
         return
-    for key in (
-        "kind",
-        "rotors",
-        "time",
-        *(v for k, v in _FAULT_EXTRAS.items() if k == f.get("kind")),
-    ):
+    extra = _FAULT_EXTRAS.get(f.get("kind", ""))
+    for key in ("kind", "rotors", "time", *([extra] if extra else [])):
         if key not in f:
             raise ScenarioError(
                 f"fault.{key}: missing; a [fault] table needs kind, rotors and time (and torque "
