@@ -294,3 +294,39 @@ def test_a_sweep_in_this_process_writes_the_cluster_s_store(spec_file, reference
     out = tmp_path / "here.zarr"
     tr.sweep(spec_file, out, workers=0)
     _assert_identical(out, reference)
+
+
+FAULT_SPEC = """
+name = "fault-test"
+scenario = "relaxed-hover"
+runs_per_chunk = 2
+
+[overrides]
+duration = 1.0
+saveat = 101
+fault = { kind = "loss_of_effectiveness", rotors = [1], time = 0.5, factor = 0.5 }
+
+[[axes]]
+field = "state.position[0]"
+values = [0.0, 0.25]
+"""
+
+
+def test_a_sweep_flies_its_scenario_s_plant_fault(tmp_path):
+    """A plant fault of the base scenario reaches the sweep's runs: they equal the scenario's own
+    faulted runs, and differ from the fault-free ones after the fault."""
+    ds = tr.sweep(spec_from_toml(FAULT_SPEC), tmp_path / "fault.zarr", workers=0)
+    fault = {"kind": "loss_of_effectiveness", "rotors": [1], "time": 0.5, "factor": 0.5}
+    base = tr.load_scenario("relaxed-hover").with_overrides({"duration": 1.0, "saveat": 101})
+    for overrides, equal in (({"fault": fault}, True), ({}, False)):
+        setup = base.with_overrides(overrides).setup()
+        X = np.stack([setup.x0, setup.x0])
+        X[1, 0] += 0.25
+        runs = tr.simulate_ensemble(
+            [setup.model] * 2, [setup.controller] * 2, X, (0.0, 1.0), saveat=101,
+            backend="numba", faults=[list(setup.faults)] * 2,
+        )  # fmt: skip
+        for j, run in enumerate(runs):
+            error = np.linalg.norm(run.position[-1] - run.reference[-1])
+            cell = float(ds.isel(position=j).final_position_error)
+            assert bool(cell == error) is equal, (overrides, cell, error)

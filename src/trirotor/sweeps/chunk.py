@@ -86,7 +86,8 @@ def run_chunk(plan: Plan, chunk: tuple[int, ...], base: Setup | None) -> dict[st
         runs = simulate_ensemble(
             [s.model for s in setups], [s.controller for s in setups], X,
             (0.0, float(data["duration"])), saveat=int(data.get("saveat", 1001)),
-            backend="numba", settings={"sweep": plan.spec.name}, **dict(data.get("solver", {})),
+            backend="numba", settings={"sweep": plan.spec.name},
+            faults=[list(s.faults) for s in setups], **dict(data.get("solver", {})),
         )  # fmt: skip
     values = run_metrics(runs, [s.hover for s in setups], plan.spec.metrics, sample_times(plan))
     shape = tuple(s.stop - s.start for s in region)
