@@ -85,14 +85,22 @@ def test_cli_failed_json(quad_one):
     np.testing.assert_allclose(hover["spin_axis_body"], [0, 0, 1], atol=1e-12)
 
 
+@pytest.fixture(scope="module")
+def hex_one():
+    """Hexarotor, rotor 1 stopped (the analysis also stops rotor 4, at zero thrust at rest)."""
+    return analyze_failure(EulerModel(preset("hexarotor")), [1])
+
+
 @pytest.mark.slow
-def test_hexarotor_one_rotor_lost():
+def test_hexarotor_one_rotor_lost(hex_one):
     """Alternating handedness (PNPNPN): with rotor 1 stopped a non-spinning hover remains only at
     zero margin, rotor 4 (opposite) at zero thrust, as Du et al. 2015 find for this layout; a
     spinning family (dimension 2) keeps a margin, whose best member is the max-min LP by hand:
-    F_2 = F_6 = 2t - F_1, F_3 = F_4 = F_5 = t with 7t = m g + F_1."""
+    F_2 = F_6 = 2t - F_1, F_3 = F_4 = F_5 = t with 7t = m g + F_1. Stopping rotor 4 as well
+    leaves a non-spinning hover with margin, each remaining rotor carrying m g / 4 (rotors 1 and
+    4 stopped at rest push nothing), and that is what the recovery flies: no spin."""
     af = preset("hexarotor")
-    a = analyze_failure(EulerModel(af), [1])
+    a = hex_one
     rest, spin = a.equilibrium, a.relaxed_hover
     assert rest.exists and rest.zero_margin and rest.thrusts[3] < 1e-6 * rest.weight
     assert "non-spinning hover exists only at zero margin (rotor(s) [4]" in a.summary
@@ -101,6 +109,12 @@ def test_hexarotor_one_rotor_lost():
     t = (mg + spin.thrusts[0]) / 7
     np.testing.assert_allclose(spin.thrust_margin, t / mg, rtol=1e-6)
     assert spin_is_along_gravity(spin) < 1e-12
+    r = a.restored
+    assert r is not None and r.failed == (1, 4) and r.flown is r.equilibrium and r.stabilizable
+    np.testing.assert_allclose(r.equilibrium.thrusts[[1, 2, 4, 5]], mg / 4, rtol=1e-6)
+    np.testing.assert_allclose(r.equilibrium.thrusts[[0, 3]], 0.0, atol=1e-12 * mg)
+    assert a.recovery is r and "the recovery stops rotor(s) [4], without spin" in a.summary
+    assert a.to_dict()["recovery"] == {"stopped": [1, 4], "yaw_rate": 0.0}
 
 
 @pytest.fixture(scope="module")
@@ -251,7 +265,8 @@ def test_trirotor_one_rotor_lost_keeps_no_hover():
     assert a.verdict.verdict == "not LAS: no equilibrium exists" and a.verdict.n_inputs == 2
 
 
-def _example():
+@pytest.fixture(scope="module")
+def example():
     """examples/rotor_failure_recovery.py as a module (its flights and acceptance metric)."""
     name = "rotor_failure_recovery"
     spec = importlib.util.spec_from_file_location(name, ROOT / "examples" / f"{name}.py")
@@ -262,12 +277,12 @@ def _example():
 
 
 @pytest.fixture(scope="module")
-def flights(quad, quad_one, hover_lqr, recovery_one):
+def flights(example, quad, quad_one, hover_lqr, recovery_one):
     """The example's module, the nominal hover LQR and the recoveries for rotor 1 and 1, 3."""
     from trirotor.control.recovery import recovery_hover
 
     pair = recovery_hover(quad, [1, 3], analysis=quad_one.restored)
-    return _example(), hover_lqr, {(1,): recovery_one, (1, 3): pair}
+    return example, hover_lqr, {(1,): recovery_one, (1, 3): pair}
 
 
 @pytest.mark.parametrize("failed", [(1,), (1, 3)])
@@ -304,3 +319,37 @@ def test_recovery_monte_carlo(quad, flights):
     worst = max(o.hold_error for o in outcomes)
     print(f"recovered {recovered}/100, worst hold error {worst:.3f} m")
     assert recovered >= 95, [o for o in outcomes if not o.recovered]
+
+
+@pytest.mark.slow
+def test_hexarotor_recovers_without_spin(example, hex_one):
+    """The hexarotor hovering on its nominal LQR, rotor 1 stopped at t_f = 1 s, the supervisor
+    switching 50 ms later to the recovery at rest on rotors 2, 3, 5, 6 (rotor 4 stopped on
+    purpose, braked to rotor 1's lift-side speed h_4 s_4 = h_1 s_1): a one-node schedule whose
+    slowest closed-loop mode is the yaw drag decay of the body and the working rotors turning
+    together, (J_z + 4 J_p) psi_ddot = -(d_r + 4 D_p) psi_dot, which no torque of those four can
+    move; position held within 0.5 m from t_f + 5 s, no spin, working thrusts non-negative."""
+    from trirotor.control.recovery import recovery_hover
+    from trirotor.control.relaxed_hover import relaxed_hover
+
+    af = preset("hexarotor")
+    q = QuaternionModel(af)
+    rec = recovery_hover(q, [1], analysis=hex_one)
+    assert rec.stopped == (1, 4) and rec.hover is hex_one.restored.equilibrium and rec.stable
+    c = rec.controller
+    assert np.asarray(c.rates).tolist() == [0.0] and np.all(np.asarray(c.u_star)[..., [0, 3]] == 0)
+    J_p, D_p = float(af.rotors[0].spin_inertia), float(af.rotors[0].drag)
+    slowest = -(float(af.body_drag[2, 2]) + 4 * D_p) / (float(af.inertia[2, 2]) + 4 * J_p)
+    np.testing.assert_allclose(rec.closed_loop_eigenvalues.real.max(), slowest, rtol=1e-6)
+    expected = np.zeros(6)
+    expected[0], expected[3] = J_p / 0.02, J_p / 0.02  # h_4 h_1 = -1
+    np.testing.assert_allclose(np.asarray(c.brake)[3], expected, rtol=1e-12)
+    case = example.Case(t_f=1.0, delay=0.05, attitude=np.array([1.0, 0.0, 0.0, 0.0]))
+    (outcome,), (run,) = example.fly(q, relaxed_hover(q), rec, [case])
+    assert outcome.recovered, outcome
+    assert outcome.hold_error < 0.5 and outcome.least_thrust >= 0
+    t, x, u = np.asarray(run.t), np.asarray(run.x), np.asarray(run.u)
+    assert np.abs(x[:, 12]).max() < 0.1  # rad/s; the spinning alternative turns at 48 rad/s
+    late = t > case.t_f + case.delay + 0.5
+    np.testing.assert_allclose(-x[late, 16], x[late, 13], atol=1.0)  # rotor 4 mirrors rotor 1
+    assert np.abs(u[late, 3]).max() < 1e-3 * np.abs(rec.hover.equilibrium.torques).max()

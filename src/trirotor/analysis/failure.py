@@ -17,9 +17,14 @@ dimension is that of the kernel of the equations' Jacobian) the best-margin memb
 The spin axis is omega* = psi_dot* R^T e_z: the angular velocity of every hover found is parallel
 to gravity, the structure of Mueller and D'Andrea's relaxed hovers ("Stability and control of a
 quadrocopter despite the complete loss of one, two, or three propellers", ICRA 2014; "Relaxed
-hover solutions for multicopters", IJRR 2016). Where a hover exists only at zero margin, the
-rotors at zero thrust are stopped deliberately and the vehicle analysed again, as Mueller and
-D'Andrea turn off the propeller opposite a lost one and fly on the remaining pair.
+hover solutions for multicopters", IJRR 2016). Where a hover exists only at zero margin (or
+the non-spinning one does, while a spinning one keeps margin), the rotors at zero thrust are
+stopped deliberately and the vehicle analysed again, as Mueller and D'Andrea turn off the
+propeller opposite a lost one and fly on the remaining pair.
+
+The recovery policy (:attr:`FailureAnalysis.recovery`): no spin where none is needed. A
+stabilizable non-spinning hover with margin comes first, on the working rotors or with the
+zero-thrust ones stopped; a spinning hover only where no such hover remains.
 """
 
 from __future__ import annotations
@@ -101,8 +106,8 @@ class FailureAnalysis:
     stabilizable: bool
     """Every uncontrollable mode of that linearization has Re < 0."""
     restored: FailureAnalysis | None
-    """Where the hover exists only at zero margin: the vehicle with the zero-thrust rotors
-    stopped as well."""
+    """Where the hover exists only at zero margin, or the non-spinning one does while a
+    spinning one keeps margin: the vehicle with the zero-thrust rotors stopped as well."""
 
     @property
     def working(self) -> tuple[int, ...]:
@@ -118,32 +123,41 @@ class FailureAnalysis:
         return None
 
     @property
-    def summary(self) -> str:
-        """One sentence: what flight remains."""
-        h, rest = self.flown, self.equilibrium
-        if h is not None and h is not rest and rest.exists:
-            rotors = list(_zero_thrust_rotors(self, rest))
-            return (
-                f"a non-spinning hover exists only at zero margin (rotor(s) {rotors} at zero "
-                f"thrust); {self._flown_text(h)}"
-            )
-        if h is not None:
-            return self._flown_text(h)
-        zero = [h for h in (self.equilibrium, self.relaxed_hover) if h.solves]
-        if not zero:
-            return "no hover remains, at rest or spinning"
-        rotors = _zero_thrust_rotors(self, zero[0])
-        F = ", ".join(f"{zero[0].thrusts[i - 1] / zero[0].weight:.3g}" for i in rotors)
-        text = (
-            f"a hover exists only at zero margin (rotor(s) {list(rotors)} at zero thrust)"
-            if zero[0].exists
-            else f"a hover exists only with rotor(s) {list(rotors)} reversed (thrust {F} m g)"
+    def recovery(self) -> FailureAnalysis | None:
+        """The vehicle a recovery flies, this one or :attr:`restored` (its :attr:`flown` hover):
+        stabilizable before not, at rest before spinning (no spin where none is needed), this
+        one before the restored on a tie; None where neither has a hover with margin."""
+        fly = [a for a in (self, self.restored) if a is not None and a.flown is not None]
+        return min(
+            fly, key=lambda a: (not a.stabilizable, a.flown is not a.equilibrium), default=None
         )
+
+    @property
+    def summary(self) -> str:
+        """One sentence: what flight remains, what restores margin, what a recovery flies."""
+        h, rest = self.flown, self.equilibrium
+        if h is not None and (h is rest or not rest.solves):
+            return self._flown_text(h)
+        solving = (g for g in (rest, self.relaxed_hover) if g.solves)
+        zero = rest if h is not None else next(solving, None)
+        if zero is None:
+            return "no hover remains, at rest or spinning"
+        rotors = list(_zero_thrust_rotors(self, zero))
+        F = ", ".join(f"{zero.thrusts[i - 1] / zero.weight:.3g}" for i in rotors)
+        what = "a non-spinning hover" if h is not None else "a hover"
+        text = (
+            f"{what} exists only at zero margin (rotor(s) {rotors} at zero thrust)"
+            if zero.exists
+            else f"{what} exists only with rotor(s) {rotors} reversed (thrust {F} m g)"
+        )
+        if h is not None:
+            text += f"; {self._flown_text(h)}"
         r = self.restored
-        if r is not None and r.flown is not None:
-            text += f"; stopping rotor(s) {list(rotors)} restores margin: {r.summary}"
-        elif r is not None:
-            text += f"; stopping rotor(s) {list(rotors)} does not restore it: {r.summary}"
+        if r is not None:
+            verb = "restores margin" if r.flown is not None else "does not restore it"
+            text += f"; stopping rotor(s) {rotors} {verb}: {r.summary}"
+        if h is not None and r is not None and self.recovery is r:
+            text += f"; the recovery stops rotor(s) {rotors}, without spin"
         return text
 
     def _flown_text(self, h: Hover) -> str:
@@ -208,6 +222,9 @@ class FailureAnalysis:
                 ],
             },
             "stabilizable": self.stabilizable,
+            "recovery": None
+            if (chosen := self.recovery) is None
+            else {"stopped": list(chosen.failed), "yaw_rate": chosen.flown.equilibrium.yaw_rate},
             "restored": None if self.restored is None else self.restored.to_dict(),
         }
 
@@ -239,8 +256,9 @@ def analyze_failure(
     """What flight remains when the rotors ``failed`` (1-based) stop (see module doc).
 
     ``reversible`` names (1-based) rotors allowed to push both ways; the others never reverse.
-    ``restore``: where a hover exists only at zero margin, also analyse the vehicle with the
-    zero-thrust rotors stopped (:attr:`FailureAnalysis.restored`).
+    ``restore``: where a hover exists only at zero margin (or the non-spinning one does, while
+    a spinning one keeps margin), also analyse the vehicle with the zero-thrust rotors stopped
+    (:attr:`FailureAnalysis.restored`).
     """
     if not isinstance(model, EulerModel | QuaternionModel):
         raise TypeError(
@@ -270,7 +288,9 @@ def analyze_failure(
         restored=None,
     )  # fmt: skip
     at = at or next((h for h in (rest, spin) if h.solves), None)
-    if flown is None and at is not None and restore:
+    if flown is spin and rest.solves:  # a non-spinning hover, at zero margin or reversed
+        at = rest
+    if flown is not rest and at is not None and restore:
         stop = _zero_thrust_rotors(analysis, at)
         if stop and len(failed) + len(stop) < n:
             more = analyze_failure(

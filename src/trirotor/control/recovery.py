@@ -9,12 +9,13 @@
   and the failure set by :func:`trirotor.analysis.failure.analyze_failure`: an LQR
   gain-scheduled on the spin and the stopped rotors' speed (:class:`ScheduledRecovery`, over the
   :func:`frozen_hovers` between the moment of the switch and the spinning hover), since the spin
-  builds only through the drags, over many seconds, while the position must be held. Where the
-  degraded hover exists only with a working rotor at zero or negative thrust, that rotor is
-  stopped as well (Mueller and D'Andrea, ICRA 2014: with one propeller lost, the opposite one is
-  turned off and the vehicle spins on the remaining pair), braked first to the failed rotor's
-  speed; where a non-spinning hover with margin remains, it is flown (no spin where none is
-  needed).
+  builds only through the drags, over many seconds, while the position must be held. It flies
+  the analysis' choice (:attr:`~trirotor.analysis.failure.FailureAnalysis.recovery`): no spin
+  where none is needed, so a non-spinning hover with margin first (one schedule node), on the
+  working rotors or with the zero-thrust ones stopped as well (the hexarotor, Du et al. 2015),
+  and a spinning one only where none remains (Mueller and D'Andrea, ICRA 2014: with one
+  propeller of a quadrotor lost, the opposite one is turned off and the vehicle spins on the
+  remaining pair). A rotor stopped on purpose is braked first to the failed rotor's thrust.
 - :class:`Supervisor`: flies the nominal law until the failure is detected (t_f + delay), then
   the recovery law about the reference position.
 """
@@ -143,15 +144,16 @@ class ScheduledRecovery(Controller):
     while the body spins up over (J_z + sum_w J_p) / (d_r + sum_w D_p), w working). u*, r*, K
     are bilinear in p between the frozen hovers (:func:`frozen_hovers`), with clip and minimum
     only, so the fast path traces the law. sat clips each deviation to ``limit``. C brakes each
-    rotor stopped on purpose to the failed rotors' speed: equal speeds give equal thrusts and,
-    with both torques zero, stay equal, so C s vanishes once they match.
+    rotor stopped on purpose to the failed rotors' lift-side speed h_i s_i: equal lift-side
+    speeds give equal thrusts and, with both torques zero, stay equal, so C s vanishes once they
+    match.
     """
 
     reference: Reference
     rates: Float[Array, " N"]
     """Spin-rate nodes psi_dot (rad/s), increasing."""
     speeds: Float[Array, " M"]
-    """Stopped rotors' absolute spin nodes sigma (rad/s), increasing."""
+    """Stopped rotors' lift-side absolute spin nodes sigma = h_i s_i (rad/s), increasing."""
     K: Float[Array, "N M n r"]
     r_star: Float[Array, "N M r"]
     u_star: Float[Array, "N M n"]
@@ -159,7 +161,7 @@ class ScheduledRecovery(Controller):
     axes: Float[Array, "n 3"]
     """Rotor axes a_i (body): s = Omega + A^T omega."""
     stopped: Float[Array, " n"]
-    """sigma = stopped @ s: 1 / (number stopped) for each stopped rotor, else 0."""
+    """sigma = stopped @ s: h_i / (number stopped) for each stopped rotor, else 0."""
     brake: Float[Array, "n n"]
 
     def schedule(self, xp: Any, rate: Any, sigma: Any) -> tuple[Any, Any, Any]:
@@ -237,7 +239,7 @@ def _solve_frozen(
     the unknowns are (phi, theta, working Omega, working tau), scaled by the hover's."""
     n, m = reduced.n_inputs, len(working)
     work, stop, rows_ = np.array(working), np.array(idle), np.array(rows)
-    axes = reduced.model.airframe.axes
+    axes, lift = reduced.model.airframe.axes, reduced.model.airframe.handedness[stop]
     scale = jnp.concatenate([jnp.ones(2), jnp.abs(x_h[11 + work]), jnp.abs(u_h[work])])
     zeta0 = jnp.concatenate([x_h[6:8], jnp.sign(x_h[11 + work]), jnp.sign(u_h[work])])
 
@@ -245,7 +247,7 @@ def _solve_frozen(
         z = scale * zeta
         omega = rate * vertical_in_body(z[0], z[1])
         r = jnp.zeros(len(x_h)).at[6:8].set(z[0:2]).at[10].set(rate)
-        r = r.at[11 + work].set(z[2 : 2 + m]).at[11 + stop].set(speed - axes[stop] @ omega)
+        r = r.at[11 + work].set(z[2 : 2 + m]).at[11 + stop].set(lift * speed - axes[stop] @ omega)
         return r, jnp.zeros(n).at[work].set(z[2 + m :])
 
     def residual(zeta: Array, rate: Array, speed: Array) -> Array:
@@ -277,7 +279,8 @@ def frozen_hovers(
     iterations: int = 30,
 ) -> FrozenHovers:
     """The frozen hovers of the vehicle with rotors ``stopped`` (1-based) at each spin
-    psi_dot = ``rates[i]`` and stopped-rotor absolute speed ``speeds[j]``: position held, tilt
+    psi_dot = ``rates[i]`` and stopped-rotor lift-side absolute speed ``speeds[j]`` (each
+    stopped rotor's absolute speed is its handedness times it): position held, tilt
     constant, working rotor speeds constant, every balance of the yaw-free model but the yaw
     rate's (when spinning) and the stopped rotors' spin-down, which are slow and left to run;
     with the yaw-free linearization at each. Solved by Gauss-Newton from ``hover`` (the end of
@@ -335,9 +338,13 @@ def recovery_hover(
     the LQR of the yaw-free linearization there: working rotors only, the stopped rotors' speeds
     and (spinning) the yaw rate left out of the state. Its Bryson limits are
     start^(1 - f) limits^f, f going linearly in the spin from 0 at the lowest node to 1 at
-    psi_dot* (``start`` defaults to :data:`TRANSITION_LIMITS`, ``limits`` to a hover's). Each
-    state deviation fed back is clipped to ``saturation`` times its ``start`` limit; rotors
-    stopped on purpose are braked to the failed rotors' speed over ``match_time`` seconds.
+    psi_dot* (``start`` defaults to :data:`TRANSITION_LIMITS`, ``limits`` to a hover's; at rest
+    there is no transition and ``limits`` holds throughout: with ``start`` the hexarotor's hold
+    error is 5 times larger, docs/failure.md). Each state deviation fed back is clipped to
+    ``saturation`` times its ``start`` limit (``limits`` at rest); rotors
+    stopped on purpose are braked to the failed rotors' lift-side speed over ``match_time``
+    seconds. The hover is the analysis' :attr:`~trirotor.analysis.failure.FailureAnalysis.recovery`
+    (at rest where one with margin remains, possibly with zero-thrust rotors stopped).
 
     Raises:
         ValueError: if no hover with positive thrust margin remains, even with the zero-thrust
@@ -346,8 +353,8 @@ def recovery_hover(
     limits, start = limits or BrysonLimits(), start or TRANSITION_LIMITS
     check_number(match_time, "match_time", low=0.0, low_open=True)
     a = analysis or analyze_failure(model, failed)
-    chosen = a if a.flown is not None else a.restored
-    if chosen is None or chosen.flown is None:
+    chosen = a.recovery
+    if chosen is None:
         raise ValueError(f"failed {list(a.failed)}: no hover to recover to: {a.summary}")
     hover, stopped = chosen.flown, chosen.failed
     eq = hover.equilibrium
@@ -357,8 +364,11 @@ def recovery_hover(
     working = np.array([i for i in range(n) if i + 1 not in stopped])
     spinning = abs(eq.yaw_rate) > 0
     top = abs(eq.yaw_rate)
-    rates = np.sort(np.sign(eq.yaw_rate) * np.geomspace(top / 256, top, rate_nodes))
-    rates = rates if spinning else np.zeros(1)
+    rates = (
+        np.sort(np.sign(eq.yaw_rate) * np.geomspace(top / 256, top, rate_nodes))
+        if spinning
+        else np.zeros(1)
+    )
     thrust_k = np.asarray(af.thrust_coefficients)[np.array(stopped) - 1]
     share = float(np.max(np.sqrt(float(af.mass * af.gravity) / (n * thrust_k))))
     speeds = np.linspace(0.0, share, speed_nodes)
@@ -369,7 +379,9 @@ def recovery_hover(
     states = np.array([*range(10 if spinning else 11), *(11 + working)])
     hover_speed = float(np.max(np.abs(eq.rotor_speeds)))
     tau = limits.torque_fraction * max(float(np.max(np.abs(eq.torques[working]))), 1e-12)
-    first, last = (1 / np.sqrt(np.diag(b.Q(hover_speed, n))) for b in (start, limits))
+    first, last = (
+        1 / np.sqrt(np.diag(b.Q(hover_speed, n))) for b in (start if spinning else limits, limits)
+    )
     K = np.zeros((R.shape[0] * R.shape[1], n, R.shape[-1]))
     eigenvalues = []
     for k, (A_k, B_k) in enumerate(zip(A, B, strict=True)):
@@ -395,11 +407,12 @@ def recovery_hover(
         eigenvalues.append(lq.closed_loop_eigenvalues)
     on_purpose = [i - 1 for i in stopped if i not in a.failed]
     lost = np.array(a.failed) - 1
+    lift = np.asarray(af.handedness)
     brake = np.zeros((n, n))
     for j in on_purpose:
         gain = float(af.spin_inertias[j]) / match_time
         brake[j, j] = gain
-        brake[j, lost] -= gain / len(lost)
+        brake[j, lost] -= gain * lift[j] * lift[lost] / len(lost)
     N, M = len(rates), len(speeds)
     controller = ScheduledRecovery(
         reference=reference or SetPoint([0.0, 0.0, 0.0]),
@@ -410,7 +423,7 @@ def recovery_hover(
         u_star=jnp.asarray(U),
         limit=jnp.asarray(saturation * first),
         axes=jnp.asarray(af.axes),
-        stopped=jnp.asarray(np.isin(np.arange(n), np.array(stopped) - 1) / len(stopped)),
+        stopped=jnp.asarray(lift * np.isin(np.arange(n), np.array(stopped) - 1) / len(stopped)),
         brake=jnp.asarray(brake),
     )
     return RecoveryDesign(
