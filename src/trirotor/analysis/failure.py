@@ -124,13 +124,12 @@ class FailureAnalysis:
 
     @property
     def recovery(self) -> FailureAnalysis | None:
-        """The vehicle a recovery flies, this one or :attr:`restored` (its :attr:`flown` hover):
-        stabilizable before not, at rest before spinning (no spin where none is needed), this
-        one before the restored on a tie; None where neither has a hover with margin."""
-        fly = [a for a in (self, self.restored) if a is not None and a.flown is not None]
-        return min(
-            fly, key=lambda a: (not a.stabilizable, a.flown is not a.equilibrium), default=None
-        )
+        """The vehicle a recovery flies, this one or :attr:`restored` (its :attr:`flown` hover,
+        stabilizable): at rest before spinning (no spin where none is needed), this one before
+        the restored on a tie; None where neither has a stabilizable hover with margin."""
+        both = (a for a in (self, self.restored) if a is not None)
+        fly = [a for a in both if a.flown is not None and a.stabilizable]
+        return min(fly, key=lambda a: a.flown is not a.equilibrium, default=None)
 
     @property
     def summary(self) -> str:

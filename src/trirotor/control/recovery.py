@@ -347,8 +347,9 @@ def recovery_hover(
     (at rest where one with margin remains, possibly with zero-thrust rotors stopped).
 
     Raises:
-        ValueError: if no hover with positive thrust margin remains, even with the zero-thrust
-            rotors stopped, or a frozen hover does not solve or is not stabilizable.
+        ValueError: if no stabilizable hover with positive thrust margin remains, even with
+            the zero-thrust rotors stopped, or a frozen hover does not solve or is not
+            stabilizable.
     """
     limits, start = limits or BrysonLimits(), start or TRANSITION_LIMITS
     check_number(match_time, "match_time", low=0.0, low_open=True)
