@@ -7,6 +7,8 @@ from typer.testing import CliRunner
 
 from trirotor.analysis.failure import FailureError, check_failed, failure_sets
 from trirotor.cli import app
+from trirotor.control.recovery import stopped_motors
+from trirotor.errors import InputError
 
 
 @pytest.mark.parametrize(
@@ -22,6 +24,20 @@ from trirotor.cli import app
 def test_check_failed_rejects_bad_sets(failed, words):
     with pytest.raises(FailureError, match=words):
         check_failed(4, failed)
+
+
+@pytest.mark.parametrize(
+    ("time", "held", "words"),
+    [
+        (float("nan"), None, r"time: the fault time must be finite \(s\)"),
+        (float("inf"), None, r"time: the fault time must be finite \(s\)"),
+        (1.0, [0.0, 1e-4], r"held: expected 4 finite torques \(N m\)"),
+        (1.0, [0.0, 0.0, float("nan"), 0.0], r"held: expected 4 finite torques \(N m\)"),
+    ],
+)
+def test_motor_fault_rejects_bad_time_and_torques(time, held, words):
+    with pytest.raises(InputError, match=words):
+        stopped_motors(4, [1], time, held)
 
 
 def test_check_failed_sorts():

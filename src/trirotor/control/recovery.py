@@ -40,7 +40,7 @@ from trirotor.control.base import Controller, Law, Signals
 from trirotor.control.lqr import lqr
 from trirotor.control.references import Reference, SetPoint
 from trirotor.control.relaxed_hover import BrysonLimits, _yaw_free, yaw_frame_state
-from trirotor.errors import check_number
+from trirotor.errors import InputError, check_number
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.reduced import YawReducedModel
 
@@ -79,11 +79,11 @@ def stopped_motors(
     """The fault "rotors ``failed`` (1-based) stop at ``time``" (or stick at ``held`` N m)."""
     failed = check_failed(n_rotors, failed)
     if not np.isfinite(time):
-        raise ValueError(f"time: the fault time must be finite (s), got {time!r}")
+        raise InputError(f"time: the fault time must be finite (s), got {time!r}")
     mask = np.array([float(i + 1 in failed) for i in range(n_rotors)])
     torque = np.zeros(n_rotors) if held is None else np.asarray(held, dtype=float)
     if torque.shape != (n_rotors,) or not np.all(np.isfinite(torque)):
-        raise ValueError(f"held: expected {n_rotors} finite torques (N m), got {held!r}")
+        raise InputError(f"held: expected {n_rotors} finite torques (N m), got {held!r}")
     return MotorFault(jnp.asarray(float(time)), jnp.asarray(mask), jnp.asarray(mask * torque))
 
 
