@@ -19,13 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 import trirotor as tr
-from trirotor.control.recovery import (
-    Faulted,
-    RecoveryDesign,
-    Supervisor,
-    recovery_hover,
-    stopped_motors,
-)
+from trirotor.control.faults import Faulted, Supervisor, stopped_motors
+from trirotor.control.recovery import RecoveryDesign, recovery_hover
 from trirotor.control.relaxed_hover import Design, relaxed_hover
 from trirotor.simulation import simulate_ensemble
 

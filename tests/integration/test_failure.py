@@ -214,7 +214,7 @@ def test_scheduled_gains_stabilize_between_the_nodes(quad, recovery_one):
 def test_fault_and_supervisor_laws(hover_lqr, recovery_one):
     """Nominal before t_f; rotor 1's torque zero (stopped) or held (stuck) from t_f; the
     recovery law from t_f + d; both times are jumps the steps land on."""
-    from trirotor.control.recovery import Faulted, Supervisor, stopped_motors
+    from trirotor.control.faults import Faulted, Supervisor, stopped_motors
 
     nominal = hover_lqr.controller
     recovery = recovery_one.controller

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from trirotor import QuaternionModel, preset
-from trirotor.control.recovery import Faulted, Supervisor, recovery_hover, stopped_motors
+from trirotor.control.faults import Faulted, Supervisor, stopped_motors
+from trirotor.control.recovery import recovery_hover
 from trirotor.control.relaxed_hover import relaxed_hover
 from trirotor.simulation import simulate
 

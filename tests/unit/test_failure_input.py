@@ -7,7 +7,7 @@ from typer.testing import CliRunner
 
 from trirotor.analysis.failure import FailureError, check_failed, failure_sets
 from trirotor.cli import app
-from trirotor.control.recovery import stopped_motors
+from trirotor.control.faults import stopped_motors
 from trirotor.errors import InputError
 
 

@@ -1,10 +1,6 @@
-"""Rotor faults in a run, and controllers that recover from them (issue "Rotor failure").
+"""Controllers that recover from rotor failures (issue "Rotor failure"); the faults and the
+supervisor that switches to them are in :mod:`trirotor.control.faults`.
 
-- :class:`MotorFault`: at t_f the named rotors' motors stop (torque zero; the rotor spins down by
-  its drag) or stick (torque held at a given value). It acts between the controller's command
-  and the motors, so it is part of the law: :class:`Faulted` wraps any controller whose law gives
-  torques directly, and both backends read it from the one law (``law(xp, ...)``); t_f is a jump
-  time, so the simulators' steps land on it.
 - :func:`recovery_hover`: the recovery of the degraded vehicle, synthesised from the airframe
   and the failure set by :func:`trirotor.analysis.failure.analyze_failure`: an LQR
   gain-scheduled on the spin and the stopped rotors' speed (:class:`ScheduledRecovery`, over the
@@ -16,8 +12,6 @@
   and a spinning one only where none remains (Mueller and D'Andrea, ICRA 2014: with one
   propeller of a quadrotor lost, the opposite one is turned off and the vehicle spins on the
   remaining pair). A rotor stopped on purpose is braked first to the failed rotor's thrust.
-- :class:`Supervisor`: flies the nominal law until the failure is detected (t_f + delay), then
-  the recovery law about the reference position.
 """
 
 from __future__ import annotations
@@ -27,7 +21,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -35,96 +28,23 @@ from jaxtyping import Array, Float
 
 from trirotor.analysis.controllability import Linearization
 from trirotor.analysis.equilibria import Equilibrium, vertical_in_body
-from trirotor.analysis.failure import FailureAnalysis, Hover, analyze_failure, check_failed
+from trirotor.analysis.failure import FailureAnalysis, Hover, analyze_failure
 from trirotor.control.base import Controller, Law, Signals
 from trirotor.control.lqr import lqr
 from trirotor.control.references import Reference, SetPoint
 from trirotor.control.relaxed_hover import BrysonLimits, _yaw_free, yaw_frame_state
-from trirotor.errors import InputError, check_number
+from trirotor.errors import check_number
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.reduced import YawReducedModel
 
 __all__ = [
     "TRANSITION_LIMITS",
-    "Faulted",
     "FrozenHovers",
-    "MotorFault",
     "RecoveryDesign",
     "ScheduledRecovery",
-    "Supervisor",
     "frozen_hovers",
     "recovery_hover",
-    "stopped_motors",
 ]
-
-
-class MotorFault(eqx.Module):
-    """Motors that fail at ``time``: their torque becomes ``held`` (zero: stopped)."""
-
-    time: Float[Array, ""]
-    failed: Float[Array, " n"]
-    """1.0 for a failed motor, 0.0 for a working one."""
-    held: Float[Array, " n"]
-    """Torque (N m) a failed motor delivers from ``time`` on: 0 stopped, else stuck."""
-
-    def apply(self, xp: Any, t: Any, u: Any) -> Any:
-        """The torques the motors deliver when ``u`` is commanded at time t."""
-        faulty = self.failed * self.held + (1.0 - self.failed) * u
-        return xp.where(t >= self.time, faulty, u)
-
-
-def stopped_motors(
-    n_rotors: int, failed: Sequence[int], time: float, held: Sequence[float] | None = None
-) -> MotorFault:
-    """The fault "rotors ``failed`` (1-based) stop at ``time``" (or stick at ``held`` N m)."""
-    failed = check_failed(n_rotors, failed)
-    if not np.isfinite(time):
-        raise InputError(f"time: the fault time must be finite (s), got {time!r}")
-    mask = np.array([float(i + 1 in failed) for i in range(n_rotors)])
-    torque = np.zeros(n_rotors) if held is None else np.asarray(held, dtype=float)
-    if torque.shape != (n_rotors,) or not np.all(np.isfinite(torque)):
-        raise InputError(f"held: expected {n_rotors} finite torques (N m), got {held!r}")
-    return MotorFault(jnp.asarray(float(time)), jnp.asarray(mask), jnp.asarray(mask * torque))
-
-
-class Faulted(Controller):
-    """``controller`` flown through faulty motors (see :class:`MotorFault`)."""
-
-    controller: Controller
-    fault: MotorFault
-
-    @property
-    def reference(self) -> Reference | None:
-        return self.controller.reference
-
-    def law(self, xp: Any, t: Any, x: Any, signals: Signals) -> Law:
-        inner = self.controller.law(xp, t, x, signals)
-        if inner.M is not None:
-            raise TypeError("controller: a Faulted law needs torques directly (M is None)")
-        return Law(M=None, w=self.fault.apply(xp, t, inner.w), y=inner.y)
-
-    def jump_times(self) -> tuple[float, ...]:
-        return (*self.controller.jump_times(), float(self.fault.time))
-
-
-class Supervisor(Controller):
-    """The nominal law until ``switch_time`` (failure time plus detection delay), then the
-    recovery law; both follow ``reference``."""
-
-    reference: Reference
-    nominal: Controller
-    recovery: Controller
-    switch_time: Float[Array, ""] = eqx.field(converter=jnp.asarray)
-
-    def law(self, xp: Any, t: Any, x: Any, signals: Signals) -> Law:
-        a = self.nominal.law(xp, t, x, signals)
-        b = self.recovery.law(xp, t, x, signals)
-        if a.M is not None or b.M is not None:
-            raise TypeError("nominal, recovery: a Supervisor's laws give torques directly")
-        return Law(M=None, w=xp.where(t < self.switch_time, a.w, b.w), y=b.y)
-
-    def jump_times(self) -> tuple[float, ...]:
-        return (*self.reference.jump_times(), float(self.switch_time))
 
 
 def _hats(xp: Any, s: Any, nodes: Any) -> Any:

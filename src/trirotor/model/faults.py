@@ -4,7 +4,7 @@ A plant fault changes the vehicle, not the law: from its time t_f on, the plant 
 that the fault's ``degrade`` gives, an ordinary :class:`~trirotor.model.airframe.Airframe` (so
 the post-fault model is a model like any other, for the analyses as for the simulators). The
 motor faults (a rotor stopped or stuck) act between the command and the motor and are laws:
-:mod:`trirotor.control.recovery`.
+:mod:`trirotor.control.faults`.
 
 - :class:`PropellerLost`: rotor i's thrust coefficient k_i and drag coefficient D_p,i become 0
   (the model has one drag coefficient per rotor, the propeller's; with ``rotor_drag="relative"``

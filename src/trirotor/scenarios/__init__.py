@@ -24,15 +24,10 @@ import numpy as np
 
 from trirotor.analysis.equilibria import Equilibrium, find_relative_equilibrium
 from trirotor.analysis.failure import check_failed
+from trirotor.control.faults import Faulted, Supervisor, stopped_motors
 from trirotor.control.output_zeroing import check_gains, output_zeroing
 from trirotor.control.outputs import PositionOutput
-from trirotor.control.recovery import (
-    Faulted,
-    RecoveryDesign,
-    Supervisor,
-    recovery_hover,
-    stopped_motors,
-)
+from trirotor.control.recovery import RecoveryDesign, recovery_hover
 from trirotor.control.references import Circle, Reference, SetPoint, Spiral, Switched
 from trirotor.control.relaxed_hover import (
     BrysonLimits,
@@ -83,7 +78,7 @@ _SCHEMA: dict[str, Any] = {
 }  # fmt: skip
 _REQUIRED = ("name", "airframe", "duration", "reference")
 _MOTOR_FAULTS = ("stopped", "stuck")
-"""Fault kinds that act in the law (:class:`~trirotor.control.recovery.MotorFault`); the others
+"""Fault kinds that act in the law (:class:`~trirotor.control.faults.MotorFault`); the others
 change the plant (:mod:`trirotor.model.faults`)."""
 _TORQUE_LAWS = ("relaxed_hover", "recovery")
 """Controller kinds whose laws give torques directly, which a motor fault needs."""
