@@ -142,15 +142,18 @@ def simulate_ensemble(
             plants[i] = faulted_plant(plant, faults[i]) if faults[i] else intact
             states[i] = state
     limits = [rotor_limits(x, opts) for x in states]
-    fault_times = [t for p in plants for t in p.times.tolist()]
+    distinct = {id(p): p for p in plants}.values()
+    fault_times = [t for p in distinct for t in p.times.tolist()]
     jumps = closed_loop_jumps(controllers, t0, t1, [*jump_times, *fault_times])
-    intact_records: dict[int, dict[str, Any]] = {}  # one record per fault-free plant
-    records = [
-        record(opts, p.model, t0, t1, jumps, settings, f)
-        if f
-        else intact_records.setdefault(id(p), record(opts, p.model, t0, t1, jumps, settings))
-        for p, f in zip(plants, faults, strict=True)
-    ]
+    intact_records: dict[int, dict[str, Any]] = {}  # one record per fault-free plant, made once
+    records = []
+    for p, f in zip(plants, faults, strict=True):
+        if f:
+            records.append(record(opts, p.model, t0, t1, jumps, settings, f))
+            continue
+        if id(p) not in intact_records:
+            intact_records[id(p)] = record(opts, p.model, t0, t1, jumps, settings)
+        records.append(intact_records[id(p)])
     runs = Runs(
         plants, controllers, np.stack(states), t0, t1, ts, opts, [f for f, _ in limits],
         [c for _, c in limits], jumps, records,
