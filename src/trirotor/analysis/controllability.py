@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import control
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -28,6 +29,7 @@ __all__ = [
     "Linearization",
     "controllability",
     "euler_linearization",
+    "jacobians",
     "linearize",
     "scaled",
     "yaw_free_linearization",
@@ -61,6 +63,13 @@ class Linearization:
         )
 
 
+@eqx.filter_jit
+def jacobians(F: Callable[[jax.Array, jax.Array], jax.Array], x: jax.Array, u: jax.Array):
+    """(dF/dx, dF/du) at (x, u) by forward-mode autodiff. A model's method F is a pytree, so
+    one compile serves every model of a structure (a failure table linearizes tens)."""
+    return jax.jacfwd(F, argnums=(0, 1))(x, u)
+
+
 def linearize(
     F: Callable[[jax.Array, jax.Array], jax.Array],
     x0: Sequence[float],
@@ -72,7 +81,7 @@ def linearize(
 ) -> Linearization:
     """Jacobians of x_dot = F(x, u) at (x0, u0) by forward-mode autodiff."""
     x0, u0 = jnp.asarray(x0, dtype=float), jnp.asarray(u0, dtype=float)
-    A, B = jax.jit(jax.jacfwd(F, argnums=(0, 1)))(x0, u0)
+    A, B = jacobians(F, x0, u0)
     scale = np.ones(len(x0)) if state_scale is None else np.asarray(state_scale, dtype=float)
     return Linearization(
         A=np.asarray(A),

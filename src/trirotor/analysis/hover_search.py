@@ -9,8 +9,10 @@ non-reversible rotors' speeds bounded to their lift side), Levenberg-Marquardt a
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import equinox as eqx
 import jax
@@ -65,12 +67,15 @@ class Hover:
 
 
 class _Problem(eqx.Module):
-    """Unknowns z = [phi, theta, (psi_dot / rate_scale), Omega / Omega_h]; see module doc."""
+    """Unknowns z = [phi, theta, psi_dot / rate_scale, Omega / Omega_h]; see module doc. Every
+    field is an array, so one compile serves every failure set of an airframe, at rest and
+    spinning."""
 
     model: QuaternionModel
-    spinning: bool = eqx.field(static=True)
+    spinning: jax.Array
+    """1.0 spinning, 0.0 at rest (psi_dot = 0 whatever z[2])."""
     failed: jax.Array
-    """1.0 for a failed rotor, 0.0 for a working one (an array: one compile per structure)."""
+    """1.0 for a failed rotor, 0.0 for a working one."""
     rotor_scale: jax.Array
     rate_scale: jax.Array
     torque_scale: jax.Array
@@ -78,46 +83,96 @@ class _Problem(eqx.Module):
     def point(self, z: jax.Array) -> tuple[jax.Array, jax.Array]:
         n = self.model.n_inputs
         phi, theta = z[0], z[1]
-        rate = z[2] * self.rate_scale if self.spinning else 0.0
+        rate = z[2] * self.rate_scale * self.spinning
         Omega = z[-n:] * self.rotor_scale
         e = quaternion_from_euler(jnp.array([phi, theta, 0.0]))
         x = jnp.concatenate([jnp.zeros(6), e, rate * vertical_in_body(phi, theta), Omega])
         f, g = self.model.affine(x)
         return x, jnp.linalg.solve(g[13:], -f[13:])  # the torques that hold Omega constant
 
-    def residual(self, z: jax.Array) -> jax.Array:
+    def residual(self, z: jax.Array) -> tuple[jax.Array, tuple[jax.Array, ...]]:
+        """The scaled hover equations, and (themselves, the state, the torques) as aux."""
         af = self.model.airframe
         x, u = self.point(z)
         x_dot = self.model.F(x, u)
         arm = jnp.maximum(jnp.max(jnp.linalg.norm(af.positions, axis=1)), 1e-3)
         mg = af.mass * af.gravity
-        return jnp.concatenate(
+        r = jnp.concatenate(
             [
                 x_dot[3:6] / af.gravity,
                 af.inertia @ x_dot[10:13] / (mg * arm),
                 self.failed * u / self.torque_scale,
             ]
         )
+        return r, (r, x, u)
 
-    def lift(self, z: jax.Array) -> jax.Array:
-        """Thrusts over k_i Omega_h^2 (dimensionless), every rotor."""
-        Omega = z[-self.model.n_inputs :]
-        return self.model.airframe.handedness * Omega * jnp.abs(Omega)
-
-
-@eqx.filter_jit
-def _residual(p: _Problem, z: jax.Array) -> jax.Array:
-    return p.residual(z)
+    def evaluate(self, z: jax.Array) -> tuple[jax.Array, ...]:
+        """(residual, its Jacobian, state, torques) at z."""
+        J, (r, x, u) = jax.jacfwd(self.residual, has_aux=True)(z)
+        return r, J, x, u
 
 
-@eqx.filter_jit
-def _residual_jacobian(p: _Problem, z: jax.Array) -> jax.Array:
-    return jax.jacfwd(p.residual)(z)
+SCREEN_ITERATIONS = 200
+SCREEN_ROWS = 20
+STALLED_GRADIENT = 1e-4
+"""The screen: every seed through :data:`SCREEN_ITERATIONS` Levenberg-Marquardt steps at once
+(vmapped, one compiled call, padded to :data:`SCREEN_ROWS` seeds). A seed that ends there at a
+stationary point of |r|^2 with r != 0 (|J^T r| / (|J| |r|) below :data:`STALLED_GRADIENT`, the
+residual above :data:`RESIDUAL_TOL`) sits in a local minimum off the equations and is not run
+through the scipy pipeline, which would spend its evaluation limit there (the trirotor's
+searches with a rotor stopped: every seed stalls at 0.51-0.71 with a relative gradient below
+3e-5). Every other seed is searched exactly as before."""
 
 
-@eqx.filter_jit
-def _lift_jacobian(p: _Problem, z: jax.Array) -> jax.Array:
-    return jax.jacfwd(p.lift)(z)
+def _levenberg_marquardt(p: _Problem, z: jax.Array) -> jax.Array:
+    """:data:`SCREEN_ITERATIONS` damped Gauss-Newton steps on |r(z)|^2 (Marquardt's scaling;
+    a step is taken only where it lowers the residual, so z stays finite)."""
+
+    def step(_: int, carry: tuple[jax.Array, jax.Array, jax.Array]) -> tuple[jax.Array, ...]:
+        z, cost, lam = carry
+        r, J, _, _ = p.evaluate(z)
+        A = J.T @ J
+        d = jnp.diag(A) + 1e-12 * jnp.max(jnp.diag(A)) + 1e-300
+        trial = z - jnp.linalg.solve(A + lam * jnp.diag(d), J.T @ r)
+        new = jnp.sum(p.residual(trial)[0] ** 2)
+        better = jnp.isfinite(new) & (new < cost)
+        z = jnp.where(better, trial, z)
+        return z, jnp.where(better, new, cost), jnp.where(better, lam / 3, lam * 4)
+
+    cost = jnp.sum(p.residual(z)[0] ** 2)
+    cost = jnp.where(jnp.isfinite(cost), cost, jnp.inf)
+    return jax.lax.fori_loop(0, SCREEN_ITERATIONS, step, (z, cost, jnp.asarray(1e-3)))[0]
+
+
+class _Compiled(NamedTuple):
+    """A problem structure's functions of (p's arrays, z), through ``jax.jit``'s C++ dispatch:
+    the search calls them tens of thousands of times, where ``eqx.filter_jit``'s Python
+    partition of p cost milliseconds a call."""
+
+    evaluate: Callable[..., tuple[jax.Array, ...]]
+    """:meth:`_Problem.evaluate`."""
+    screen: Callable[..., jax.Array]
+    """Every seed (rows) through :func:`_levenberg_marquardt` at once."""
+
+
+@functools.cache
+def _compiled(structure: jax.tree_util.PyTreeDef) -> _Compiled:
+    return _Compiled(
+        evaluate=jax.jit(lambda arrays, z: structure.unflatten(arrays).evaluate(z)),
+        screen=jax.jit(
+            lambda arrays, Z: jax.vmap(
+                lambda z: _levenberg_marquardt(structure.unflatten(arrays), z)
+            )(Z)
+        ),
+    )
+
+
+def _stalled(r: np.ndarray, J: np.ndarray) -> bool:
+    """A stationary point of |r|^2 off the equations (see :data:`STALLED_GRADIENT`)."""
+    size = float(np.linalg.norm(r))
+    if not np.isfinite(size) or size < RESIDUAL_TOL:
+        return False
+    return float(np.linalg.norm(J.T @ r)) < STALLED_GRADIENT * float(np.linalg.norm(J)) * size
 
 
 def _nominal(model: QuaternionModel) -> tuple[float, float]:
@@ -174,8 +229,41 @@ def find_hover(
     rate_scale = max(drive / damping, 1e-3) if damping > 0 else 1.0
     mask = jnp.asarray([float(i in f0) for i in range(n)])
     scales = (jnp.asarray(speed), jnp.asarray(rate_scale), jnp.asarray(torque))
-    p = unnamed(_Problem(model, spinning, mask, *scales))
+    p = unnamed(_Problem(model, jnp.asarray(float(spinning)), mask, *scales))
+    fns, arrays = _compiled(jax.tree_util.tree_structure(p)), jax.tree_util.tree_leaves(p)
+    last: dict[bytes, tuple[np.ndarray, ...]] = {}
+
+    def full(z: np.ndarray) -> np.ndarray:
+        """z with the spin slot (zero at rest, where the search has no such unknown)."""
+        return np.asarray(z, dtype=float) if spinning else np.insert(z, 2, 0.0)
+
+    def evaluate(z: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(residual, Jacobian, state, torques) at z, the last point's kept (scipy asks for
+        the residual and the Jacobian at one point in two calls)."""
+        key = np.asarray(z, dtype=float).tobytes()
+        if key not in last:
+            r, J, x, u = (np.asarray(a) for a in fns.evaluate(arrays, full(z)))
+            last.clear()
+            last[key] = (r, J if spinning else np.delete(J, 2, axis=1), x, u)
+        return last[key]
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        return evaluate(z)[0].copy()  # copies: the solvers may write into what they get
+
+    def jacobian(z: np.ndarray) -> np.ndarray:
+        return evaluate(z)[1].copy()
+
+    def lift(z: np.ndarray) -> np.ndarray:
+        """Thrusts over k_i Omega_h^2 (dimensionless) of the bounded rotors, and d/dz."""
+        Omega = np.asarray(z)[-n:][bounded]
+        J = np.zeros((len(bounded), len(z)))
+        J[np.arange(len(bounded)), len(z) - n + np.array(bounded, dtype=int)] = (
+            h[bounded] * 2 * np.abs(Omega)
+        )
+        return h[bounded] * Omega * np.abs(Omega), J
+
     mg = float(af.mass * af.gravity)
+    h = np.asarray(af.handedness)
     k = np.asarray(af.thrust_coefficients)
     # lift in units of k_i Omega_h^2; margin s in units of m g.
     lift_scale = k[bounded] * speed**2 / mg
@@ -186,37 +274,36 @@ def find_hover(
     def independent(z: np.ndarray) -> list[int]:
         """The rows of the hover equations that are independent at z (SLSQP fails on
         redundant equality constraints, as a symmetric airframe's are)."""
-        J = np.asarray(_residual_jacobian(p, jnp.asarray(z)))[all_rows]
+        J = jacobian(z)[all_rows]
         _, R, piv = scipy.linalg.qr(J.T, pivoting=True)
         d = np.abs(np.diag(R))
         return sorted(all_rows[i] for i in piv[: int(np.sum(d > 1e-8 * d[0]))])
 
     def eq(v: np.ndarray) -> np.ndarray:
-        return np.asarray(_residual(p, jnp.asarray(v[:-1])))[rows]
+        return residual(v[:-1])[rows]
 
     def eq_jac(v: np.ndarray) -> np.ndarray:
-        J = np.asarray(_residual_jacobian(p, jnp.asarray(v[:-1])))[rows]
+        J = jacobian(v[:-1])[rows]
         return np.hstack([J, np.zeros((len(rows), 1))])
 
     def ineq(v: np.ndarray) -> np.ndarray:
-        return np.asarray(p.lift(jnp.asarray(v[:-1])))[bounded] * lift_scale - v[-1]
+        return lift(v[:-1])[0] * lift_scale - v[-1]
 
     def ineq_jac(v: np.ndarray) -> np.ndarray:
-        J = np.asarray(_lift_jacobian(p, jnp.asarray(v[:-1])))[bounded] * lift_scale[:, None]
+        J = lift(v[:-1])[1] * lift_scale[:, None]
         return np.hstack([J, -np.ones((len(bounded), 1))])
 
     def polish(z: np.ndarray) -> np.ndarray:
         return scipy.optimize.least_squares(
-            lambda z: np.asarray(_residual(p, jnp.asarray(z))),
+            residual,
             z,
-            jac=lambda z: np.asarray(_residual_jacobian(p, jnp.asarray(z))),
+            jac=jacobian,
             method="lm",
             xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200,
         ).x  # fmt: skip
 
     # Speeds of non-reversing working rotors stay on their lift side (simple bounds).
     side = {1.0: (0.0, None), -1.0: (None, 0.0)}
-    h = np.asarray(af.handedness)
     bounds = (
         [(None, None)] * (3 if spinning else 2)
         + [side[float(h[i])] if i in bounded else (None, None) for i in range(n)]
@@ -227,15 +314,25 @@ def find_hover(
     best: tuple[float, float, np.ndarray] | None = None  # (residual, -margin, z)
     margins: list[float] = []  # of the seeds that solved the hover equations
     tried = 0
-    for z0 in _seeds(model, working, spinning, rng):
+    seeds = np.array(_seeds(model, working, spinning, rng))
+    starts = np.array([full(z) for z in seeds])  # padded to one shape: one compile
+    padded = np.vstack([starts, np.repeat(starts[:1], SCREEN_ROWS - len(starts), axis=0)])
+    screened = np.asarray(fns.screen(arrays, padded))[: len(starts)]
+    screened = screened if spinning else np.delete(screened, 2, axis=1)
+    screen_residual = np.array([np.linalg.norm(residual(z)) for z in screened])
+    screen_residual[~np.isfinite(screen_residual)] = np.inf
+    stalled = [_stalled(residual(z), jacobian(z)) for z in screened]
+    for z0, off in zip(seeds, stalled, strict=True):
         if len(margins) >= 2 and abs(margins[0] - margins[1]) < MARGIN_TOL:
             break  # two seeds found the same best margin
         tried += 1
+        if off:
+            continue  # the screen left this seed in a local minimum off the equations
         try:
             # A point on the hover equations first (LM); where it solves them, the best margin
             # from it (SLSQP), then the equations polished again.
             candidates = [polish(z0)]
-            if np.linalg.norm(_residual(p, jnp.asarray(candidates[0]))) < RESIDUAL_TOL:
+            if np.linalg.norm(residual(candidates[0])) < RESIDUAL_TOL:
                 z1 = candidates[0]
                 rows = independent(z1)
                 v0 = np.append(z1, float(np.min(ineq(np.append(z1, 0.0)))) if bounded else 0.0)
@@ -256,7 +353,7 @@ def find_hover(
             continue
         seed_best = None
         for z in candidates:
-            r = float(np.linalg.norm(_residual(p, jnp.asarray(z))))
+            r = float(np.linalg.norm(residual(z)))
             if not np.isfinite(r):
                 continue
             margin = float(np.min(ineq(np.append(z, 0.0)))) if bounded else np.inf
@@ -269,13 +366,17 @@ def find_hover(
             margins = sorted([*margins, -seed_best[1]], reverse=True)
         if best is None or seed_best[:2] < best[:2]:
             best = seed_best
+    if best is None and np.isfinite(screen_residual).any():  # every seed stalled
+        z = screened[int(np.argmin(screen_residual))]
+        margin = float(np.min(ineq(np.append(z, 0.0)))) if bounded else np.inf
+        best = (float(np.min(screen_residual)), -margin, z)
     if best is None:
         raise RuntimeError("failure hover search: every seed produced non-finite residuals")
     z = best[2]
-    r = float(np.linalg.norm(_residual(p, jnp.asarray(z))))
+    r = float(np.linalg.norm(residual(z)))
     solves = r < RESIDUAL_TOL
     exists = solves and -best[1] > -MARGIN_TOL
-    x, u = (np.asarray(a) for a in p.point(jnp.asarray(z)))
+    _, J, x, u = evaluate(z)
     rate = float(z[2] * rate_scale) if spinning else 0.0
     kind: Literal["equilibrium", "relative equilibrium"] = (
         "relative equilibrium" if spinning else "equilibrium"
@@ -294,7 +395,6 @@ def find_hover(
     )  # fmt: skip
     thrusts = np.asarray(model.thrusts(jnp.asarray(x[13:])))
     margin = float(thrusts[bounded].min() / mg) if bounded else np.inf
-    J = np.asarray(_residual_jacobian(p, jnp.asarray(z)))
     sv = np.linalg.svd(J, compute_uv=False)
     rank = int(np.sum(sv > 1e-8 * sv[0]))
     vertical = np.asarray(vertical_in_body(z[0], z[1]))

@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from trirotor.analysis.controllability import jacobians
 from trirotor.analysis.equilibria import Equilibrium, find_equilibrium
 from trirotor.analysis.scales import euler_scales, time_scale
 from trirotor.model.airframe import Airframe, Rotor
@@ -60,7 +60,7 @@ def equilibrium_set(
     af = model.airframe
     keep = list(range(model.n_inputs)) if inputs is None else list(inputs)
     x, u = jnp.asarray(eq.euler_state), jnp.asarray(eq.torques)
-    Jx, Ju = jax.jit(jax.jacfwd(model.F, argnums=(0, 1)))(x, u)
+    Jx, Ju = jacobians(model.F, x, u)
     sx, su = euler_scales(af, eq)
     Ju, su = np.asarray(Ju)[:, keep], np.asarray(su)[keep]
     T = time_scale(af)[1]
