@@ -123,6 +123,24 @@ class FailureAnalysis:
         return None
 
     @property
+    def remains(self) -> str:
+        """What flight remains on the failed rotors alone: "true hover" (a hover at rest with
+        margin), "spinning hover" (only a spinning one with margin) or "none"."""
+        h = self.flown
+        return "none" if h is None else "true hover" if h is self.equilibrium else "spinning hover"
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """The hovers that exist only at zero margin or only with a working rotor reversed."""
+        out = []
+        for what, h in (("at rest", self.equilibrium), ("spinning", self.relaxed_hover)):
+            if h.zero_margin:
+                out.append(f"{what} only at zero margin")
+            elif h.solves and not h.exists:
+                out.append(f"{what} only with a rotor reversed")
+        return tuple(out)
+
+    @property
     def recovery(self) -> FailureAnalysis | None:
         """The vehicle a recovery flies, this one or :attr:`restored` (its :attr:`flown` hover,
         stabilizable): at rest before spinning (no spin where none is needed), this one before

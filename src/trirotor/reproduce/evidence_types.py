@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from trirotor.analysis.failure import FailureAnalysis
 from trirotor.analysis.report import AnalysisReport
 from trirotor.analysis.stabilizability import StabilizabilityVerdict
 from trirotor.analysis.zero_dynamics import ZeroDynamics, ZeroDynamicsMap
@@ -29,6 +30,7 @@ __all__ = [
     "Eq25Check",
     "EquilibriaEvidence",
     "Evidence",
+    "FailureTable",
     "Flight",
     "FlightEvidence",
     "FlightSummary",
@@ -359,6 +361,19 @@ class FlightEvidence:
     stabilized_output_zeroing: Flight
 
 
+# -- rotor failure ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FailureTable:
+    """What flight remains for each failure set of one airframe (failed rotors stopped)."""
+
+    airframe: str
+    """The preset's name."""
+    analyses: tuple[FailureAnalysis, ...]
+    """:func:`trirotor.analysis.failure.analyze_failure` of each set, in ``failure_sets`` order."""
+
+
 # -- everything ------------------------------------------------------------------------------
 
 
@@ -375,3 +390,5 @@ class Evidence:
     h3: SpinAndOrbit
     basins: BasinEvidence
     flights: FlightEvidence
+    failure: tuple[FailureTable, ...]
+    """Section "failure": the paper preset, the quadrotor and the hexarotor."""

@@ -52,7 +52,8 @@ __all__ = ["Budget", "Reproduction", "reproduce"]
 
 @dataclass(frozen=True)
 class Budget:
-    """How much is run: the full reproduction or the quick one used by the tests."""
+    """How much is run: the full reproduction or the quick one used by the tests (whose
+    rotor-failure tables hold the single failures only, ``failure_set_size`` 1)."""
 
     basin_points: int
     """The basin maps' roll x pitch grid: basin_points x basin_points starts."""
@@ -64,6 +65,7 @@ class Budget:
     """None: each scenario's own duration."""
     map_points: int
     movie_seconds: float
+    failure_set_size: int  # the rotor-failure tables' largest set (3: singles, pairs, triples)
 
 
 FULL = Budget(
@@ -75,6 +77,7 @@ FULL = Budget(
     scenario_duration=None,
     map_points=12,
     movie_seconds=10.0,
+    failure_set_size=3,
 )
 QUICK = Budget(
     basin_points=4,
@@ -85,12 +88,12 @@ QUICK = Budget(
     scenario_duration=4.0,
     map_points=4,
     movie_seconds=2.0,
+    failure_set_size=1,  # single failures only
 )
 
 BACKEND = "numba"
 """Every closed-loop run goes through the compiled kernels (:mod:`trirotor.simulation.fast`); the
-tests
-check them against the diffrax reference simulator."""
+tests check them against the diffrax reference simulator."""
 
 
 @dataclass(frozen=True)
@@ -178,10 +181,8 @@ def _write_json(path: Path, data: Any) -> Path:
 
 
 def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
+    if isinstance(value, np.ndarray | np.generic):  # a scalar's tolist() is its item()
         return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
     if isinstance(value, complex):
         return [value.real, value.imag]
     raise TypeError(f"not JSON-serialisable: {type(value).__name__}")
@@ -195,6 +196,7 @@ STEPS = (
     "scenarios: h1, h2, h3 (output zeroing)",
     "basins: h1 vs h2 over initial attitudes",
     "what flies: relaxed hover, stabilized output zeroing",
+    "rotor failure: paper, quadrotor, hexarotor",
     "figures",
     "movie",
     "report",
@@ -347,6 +349,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget))
         basins = steps.run(STEPS[5], lambda: _basins(budget, data))
         flights = steps.run(STEPS[6], lambda: _flights(budget))
+        failure = steps.run(STEPS[7], lambda: evidence.failure_tables(budget.failure_set_size))
         ev = Evidence(
             analyses=analyses,
             model=model,
@@ -357,12 +360,13 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
             h3=h3_numbers,
             basins=basins,
             flights=flights,
+            failure=failure,
         )
-        files = steps.run(STEPS[7], lambda: write_figures(figures, ev))
+        files = steps.run(STEPS[8], lambda: write_figures(figures, ev))
         h3 = ev.scenarios.h3_circle
         files.append(
             steps.run(
-                STEPS[8],
+                STEPS[9],
                 lambda: animate(
                     h3, stable, work / "movie.mp4", speed=h3.t_end / budget.movie_seconds
                 ),
@@ -386,9 +390,9 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
             }
             files.append(_write_json(work / "analysis.json", analysis))
             pngs = {p.stem for p in figures.glob("*.png")}
-            files.append(render_markdown(work / "report.md", table, label, pngs))
-            files.append(render_html(work / "report.html", table, label, figures, runs))
+            files.append(render_markdown(work / "report.md", table, label, pngs, failure))
+            files.append(render_html(work / "report.html", table, label, figures, runs, failure))
             return table
 
-        table = steps.run(STEPS[9], report)
+        table = steps.run(STEPS[10], report)
     return table, files

@@ -6,12 +6,23 @@ import base64
 import html
 from pathlib import Path
 
+import numpy as np
+
+from trirotor.analysis.failure import FailureAnalysis
 from trirotor.files import write_text_atomic
 from trirotor.reproduce.claims import Claim
+from trirotor.reproduce.evidence_types import FailureTable
 from trirotor.trajectory import Trajectory
 from trirotor.viz import viewer
 
-__all__ = ["SECTIONS", "claims_markdown", "render_html", "render_markdown"]
+__all__ = [
+    "FAILURE_COLUMNS",
+    "SECTIONS",
+    "claims_markdown",
+    "failure_rows",
+    "render_html",
+    "render_markdown",
+]
 
 SECTIONS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "model": (
@@ -69,7 +80,103 @@ SECTIONS: dict[str, tuple[str, str, tuple[str, ...]]] = {
         "outer loop, from perturbed starts and on the paper's move.",
         ("relaxed_hover_move", "relaxed_hover_move_3d", "stabilized_oz_move"),
     ),
+    "failure": (
+        "Rotor failure: what flight remains (trirotor, quadrotor, hexarotor)",
+        "Each failure set's rotors are stopped (zero motor torque) and the degraded vehicle's "
+        "hovers are searched, at rest and spinning, with no working rotor reversing "
+        "(trirotor.analysis.failure, docs/failure.md). Per set: what remains on the working "
+        "rotors (a true hover at rest with thrust margin, only a spinning one, or none), the "
+        "hovers that exist only at zero margin or with a rotor reversed, the flown hover's spin "
+        "rate, thrust tilt from the vertical and margins (smallest thrust over m g; largest "
+        "rotor speed and torque over the intact hover's), what stopping the zero-thrust rotors "
+        "restores, and the hover the recovery policy flies (at rest before spinning).",
+        (),
+    ),
 }
+
+FAILURE_COLUMNS = (
+    "failed",
+    "what remains",
+    "notes",
+    "spin (rad/s)",
+    "tilt (deg)",
+    "thrust margin (m g)",
+    "speed, torque / hover",
+    "stopping the zero-thrust rotors",
+    "recovery flies",
+)
+
+
+def _remains(a: FailureAnalysis) -> str:
+    h = a.flown
+    return a.remains + ("" if h is None or a.stabilizable else " (not stabilizable)")
+
+
+def _recovery(a: FailureAnalysis) -> str:
+    r = a.recovery
+    if r is None:
+        return "nothing"
+    rate = r.flown.equilibrium.yaw_rate
+    how = "at rest" if r.flown is r.equilibrium else f"spinning at {rate:.4g} rad/s"
+    return f"rotors {', '.join(map(str, r.working))} {how} (stopped: {list(r.failed)})"
+
+
+def failure_rows(table: FailureTable) -> list[tuple[str, ...]]:
+    """One row of :data:`FAILURE_COLUMNS` per failure set, formatted from the analysis."""
+    rows = []
+    for a in table.analyses:
+        h, r = a.flown, a.restored
+        numbers = (
+            ("-",) * 4
+            if h is None
+            else (
+                f"{h.equilibrium.yaw_rate:.4g}",
+                f"{np.degrees(h.tilt):.3g}",
+                f"{h.thrust_margin:.3g}",
+                f"{h.speed_ratio:.3g}, {h.torque_ratio:.3g}",
+            )
+        )
+        stop = [i for i in (r.failed if r else ()) if i not in a.failed]
+        restores = (
+            "-"
+            if r is None
+            else f"stop {stop}: {_remains(r)}"
+            + ("" if r.flown is None else f", margin {r.flown.thrust_margin:.3g} m g")
+        )
+        notes = "; ".join(a.notes) or "-"
+        rows.append((",".join(map(str, a.failed)), _remains(a), notes, *numbers, restores,
+                     _recovery(a)))  # fmt: skip
+    return rows
+
+
+def _markdown_cell(text: object) -> str:
+    return str(text).replace("|", "\\|")
+
+
+def _failure_markdown(tables: tuple[FailureTable, ...]) -> str:
+    cell = _markdown_cell
+    parts = []
+    for t in tables:
+        parts += [f"**{t.airframe}**\n", "| " + " | ".join(FAILURE_COLUMNS) + " |"]
+        parts.append("|" + "---|" * len(FAILURE_COLUMNS))
+        parts += ["| " + " | ".join(map(cell, row)) + " |" for row in failure_rows(t)]
+        parts.append("")
+    return "\n".join(parts)
+
+
+def _failure_html(tables: tuple[FailureTable, ...]) -> str:
+    esc = html.escape
+    head = "".join(f"<th>{esc(c)}</th>" for c in FAILURE_COLUMNS)
+    return "".join(
+        f'<h3>{esc(t.airframe)}</h3><table class="failure" id="failure-{esc(t.airframe)}">'
+        f"<thead><tr>{head}</tr></thead><tbody>"
+        + "".join(
+            "<tr>" + "".join(f"<td>{esc(c)}</td>" for c in row) + "</tr>" for row in failure_rows(t)
+        )
+        + "</tbody></table>"
+        for t in tables
+    )
+
 
 _VERDICT_CLASS = {
     "confirmed": "confirmed",
@@ -80,7 +187,7 @@ _VERDICT_CLASS = {
 
 def claims_markdown(claims: list[Claim], link_prefix: str = "") -> str:
     """The claims table in Markdown (the README quotes it)."""
-    cell = lambda s: str(s).replace("|", "\\|")  # noqa: E731
+    cell = _markdown_cell
     rows = [
         "| paper | claim | computed | verdict | evidence |",
         "|---|---|---|---|---|",
@@ -93,8 +200,15 @@ def claims_markdown(claims: list[Claim], link_prefix: str = "") -> str:
     return "\n".join(rows) + "\n"
 
 
-def render_markdown(path: Path, claims: list[Claim], budget: str, figures: set[str]) -> Path:
-    """report.md: the claims table, then one section per kind of evidence."""
+def render_markdown(
+    path: Path,
+    claims: list[Claim],
+    budget: str,
+    figures: set[str],
+    failure: tuple[FailureTable, ...] = (),
+) -> Path:
+    """report.md: the claims table, then one section per kind of evidence (the rotor-failure
+    section's tables from ``failure``)."""
     parts = [
         "# trirotor: the paper reproduced\n",
         f"Budget: {budget}. Every verdict below is computed from the numbers in "
@@ -108,6 +222,8 @@ def render_markdown(path: Path, claims: list[Claim], budget: str, figures: set[s
             f"- **{c.where}** ({c.verdict}): {c.computed}" for c in claims if c.evidence == anchor
         ]
         parts.append("")
+        if anchor == "failure":
+            parts.append(_failure_markdown(failure))
         parts += [f"![{f}](figures/{f}.png)\n" for f in names if f in figures]
     return write_text_atomic(path, "\n".join(parts))
 
@@ -145,9 +261,11 @@ def render_html(
     budget: str,
     figures: Path,
     runs: dict[str, Trajectory] | None = None,
+    failure: tuple[FailureTable, ...] = (),
 ) -> Path:
     """report.html: one page, no external resources (figures as base64 PNG data URIs, the
-    viewers' libraries inlined once), with an interactive viewer of each of ``runs``."""
+    viewers' libraries inlined once), with an interactive viewer of each of ``runs`` and the
+    rotor-failure tables of ``failure``."""
     esc = html.escape
     rows = "\n".join(
         f'<tr class="claim {_VERDICT_CLASS[c.verdict]}" id="claim-{esc(c.id)}">'
@@ -172,7 +290,8 @@ def render_html(
         )
         sections.append(
             f'<section id="{anchor}"><h2>{esc(title)}</h2><p>{esc(text)}</p>'
-            f"<ul>{items}</ul>{images}</section>"
+            f"<ul>{items}</ul>{_failure_html(failure) if anchor == 'failure' else ''}"
+            f"{images}</section>"
         )
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
