@@ -317,6 +317,45 @@ def test_recovery_from_the_nominal_hover(quad, flights, failed):
 
 
 @pytest.mark.slow
+def test_recovery_then_moves_to_a_new_position(quad, hover_lqr, recovery_one):
+    """ "Then holds or moves to a position": rotor 1 stops at t_f = 1 s, the supervisor switches
+    50 ms later, and once the recovery has settled (it holds from t_f + 5 s in the acceptance
+    runs; at t_f + 6 s the spin is ~170 rad/s, the frozen loops' slowest mode faster than
+    -0.23 1/s) the reference moves 2 m along x by a minimum-jerk blend over 4 s (peak
+    0.94 m/s, inside the recovery's velocity limits); 4 s after the blend, about one slowest
+    time constant, the vehicle is within 0.5 m of the new target, having held the old one
+    within 0.5 m before the move, and rotors 2 and 4 never reverse."""
+    from trirotor.control.faults import Faulted, Supervisor, stopped_motors
+    from trirotor.control.references import SetPoint, Switched
+
+    t_f, delay, t_move, blend, t_end = 1.0, 0.05, 7.0, 4.0, 15.0
+    target = np.array([2.0, 0.0, 0.0])
+    reference = Switched(
+        SetPoint([0.0, 0.0, 0.0]), SetPoint(target), t_move, shaping="minimum_jerk", duration=blend
+    )
+    law = Faulted(
+        Supervisor(
+            reference=reference,
+            nominal=hover_lqr.controller,
+            recovery=recovery_one.controller,
+            switch_time=t_f + delay,
+        ),
+        stopped_motors(4, [1], t_f),
+    )
+    x0 = hover_lqr.equilibrium.quaternion_state
+    run = simulate(quad, law, x0, (0.0, t_end), saveat=round(t_end * 20) + 1, rotor_margin=1e-12)
+    assert run.status == "completed", run.message
+    t, x = np.asarray(run.t), np.asarray(run.x)
+    before = (t >= t_f + 5.0) & (t < t_move)
+    assert np.linalg.norm(x[before, 0:3], axis=1).max() < 0.5
+    error = np.linalg.norm(x[-1, 0:3] - target)
+    print(f"final error {error:.3f} m, before the move {np.abs(x[before, 0:3]).max():.3f} m")
+    assert error < 0.5
+    h = np.asarray(quad.airframe.handedness)
+    assert (h[[1, 3]] * x[:, [14, 16]]).min() > 0
+
+
+@pytest.mark.slow
 def test_recovery_monte_carlo(quad, flights):
     """Issue 15's Monte Carlo, as the example runs it (seed 0): 100 runs, t_f in [1, 2] s, delay
     in [0, 100] ms, attitude up to 5 deg off; at least 95 % recover."""
