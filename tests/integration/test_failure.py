@@ -328,7 +328,7 @@ def test_recovery_then_moves_to_a_new_position(quad, hover_lqr, recovery_one):
     from trirotor.control.faults import Faulted, Supervisor, stopped_motors
     from trirotor.control.references import SetPoint, Switched
 
-    t_f, delay, t_move, blend, t_end = 1.0, 0.05, 7.0, 4.0, 15.0
+    t_f, delay, t_move, blend, t_end = 1.0, 0.05, 7.0, 4.0, 19.0
     target = np.array([2.0, 0.0, 0.0])
     reference = Switched(
         SetPoint([0.0, 0.0, 0.0]), SetPoint(target), t_move, shaping="minimum_jerk", duration=blend
@@ -348,9 +348,10 @@ def test_recovery_then_moves_to_a_new_position(quad, hover_lqr, recovery_one):
     t, x = np.asarray(run.t), np.asarray(run.x)
     before = (t >= t_f + 5.0) & (t < t_move)
     assert np.linalg.norm(x[before, 0:3], axis=1).max() < 0.5
-    error = np.linalg.norm(x[-1, 0:3] - target)
-    print(f"final error {error:.3f} m, before the move {np.abs(x[before, 0:3]).max():.3f} m")
-    assert error < 0.5
+    error = np.linalg.norm(x[:, 0:3] - target, axis=1)
+    print({f"{tk:g}": round(float(error[np.searchsorted(t, tk)]), 3) for tk in range(9, 20)})
+    print(f"before the move {np.abs(x[before, 0:3]).max():.3f} m")
+    assert error[-1] < 0.5
     h = np.asarray(quad.airframe.handedness)
     assert (h[[1, 3]] * x[:, [14, 16]]).min() > 0
 

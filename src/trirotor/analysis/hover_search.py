@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import Literal
 
 import equinox as eqx
 import jax
@@ -112,59 +112,22 @@ class _Problem(eqx.Module):
         return r, J, x, u
 
 
-SCREEN_ITERATIONS = 200
-SCREEN_ROWS = 20
+SCREEN_EVALUATIONS = 30
 STALLED_GRADIENT = 1e-4
-"""The screen: every seed through :data:`SCREEN_ITERATIONS` Levenberg-Marquardt steps at once
-(vmapped, one compiled call, padded to :data:`SCREEN_ROWS` seeds). A seed that ends there at a
-stationary point of |r|^2 with r != 0 (|J^T r| / (|J| |r|) below :data:`STALLED_GRADIENT`, the
-residual above :data:`RESIDUAL_TOL`) sits in a local minimum off the equations and is not run
-through the scipy pipeline, which would spend its evaluation limit there (the trirotor's
-searches with a rotor stopped: every seed stalls at 0.51-0.71 with a relative gradient below
-3e-5). Every other seed is searched exactly as before."""
-
-
-def _levenberg_marquardt(p: _Problem, z: jax.Array) -> jax.Array:
-    """:data:`SCREEN_ITERATIONS` damped Gauss-Newton steps on |r(z)|^2 (Marquardt's scaling;
-    a step is taken only where it lowers the residual, so z stays finite)."""
-
-    def step(_: int, carry: tuple[jax.Array, jax.Array, jax.Array]) -> tuple[jax.Array, ...]:
-        z, cost, lam = carry
-        r, J, _, _ = p.evaluate(z)
-        A = J.T @ J
-        d = jnp.diag(A) + 1e-12 * jnp.max(jnp.diag(A)) + 1e-300
-        trial = z - jnp.linalg.solve(A + lam * jnp.diag(d), J.T @ r)
-        new = jnp.sum(p.residual(trial)[0] ** 2)
-        better = jnp.isfinite(new) & (new < cost)
-        z = jnp.where(better, trial, z)
-        return z, jnp.where(better, new, cost), jnp.where(better, lam / 3, lam * 4)
-
-    cost = jnp.sum(p.residual(z)[0] ** 2)
-    cost = jnp.where(jnp.isfinite(cost), cost, jnp.inf)
-    return jax.lax.fori_loop(0, SCREEN_ITERATIONS, step, (z, cost, jnp.asarray(1e-3)))[0]
-
-
-class _Compiled(NamedTuple):
-    """A problem structure's functions of (p's arrays, z), through ``jax.jit``'s C++ dispatch:
-    the search calls them tens of thousands of times, where ``eqx.filter_jit``'s Python
-    partition of p cost milliseconds a call."""
-
-    evaluate: Callable[..., tuple[jax.Array, ...]]
-    """:meth:`_Problem.evaluate`."""
-    screen: Callable[..., jax.Array]
-    """Every seed (rows) through :func:`_levenberg_marquardt` at once."""
+"""The screen: each seed first gets a short Levenberg-Marquardt run (:data:`SCREEN_EVALUATIONS`
+residuals). A seed that ends it at a stationary point of |r|^2 with r != 0 (|J^T r| / (|J| |r|)
+below :data:`STALLED_GRADIENT`, the residual above :data:`RESIDUAL_TOL`) sits in a local
+minimum off the equations and is not run through the full pipeline, which would spend its
+evaluation limit there (the trirotor's searches with a rotor stopped: every seed stalls at
+0.51-0.71). Every other seed is searched from its start exactly as without the screen."""
 
 
 @functools.cache
-def _compiled(structure: jax.tree_util.PyTreeDef) -> _Compiled:
-    return _Compiled(
-        evaluate=jax.jit(lambda arrays, z: structure.unflatten(arrays).evaluate(z)),
-        screen=jax.jit(
-            lambda arrays, Z: jax.vmap(
-                lambda z: _levenberg_marquardt(structure.unflatten(arrays), z)
-            )(Z)
-        ),
-    )
+def _compiled(structure: jax.tree_util.PyTreeDef) -> Callable[..., tuple[jax.Array, ...]]:
+    """:meth:`_Problem.evaluate` as a function of (p's arrays, z), called through ``jax.jit``'s
+    C++ dispatch: the search calls it tens of thousands of times, where ``eqx.filter_jit``'s
+    Python partition of p cost milliseconds a call. One compile per airframe structure."""
+    return jax.jit(lambda arrays, z: structure.unflatten(arrays).evaluate(z))
 
 
 def _stalled(r: np.ndarray, J: np.ndarray) -> bool:
@@ -230,7 +193,8 @@ def find_hover(
     mask = jnp.asarray([float(i in f0) for i in range(n)])
     scales = (jnp.asarray(speed), jnp.asarray(rate_scale), jnp.asarray(torque))
     p = unnamed(_Problem(model, jnp.asarray(float(spinning)), mask, *scales))
-    fns, arrays = _compiled(jax.tree_util.tree_structure(p)), jax.tree_util.tree_leaves(p)
+    evaluate_compiled = _compiled(jax.tree_util.tree_structure(p))
+    arrays = jax.tree_util.tree_leaves(p)
     last: dict[bytes, tuple[np.ndarray, ...]] = {}
 
     def full(z: np.ndarray) -> np.ndarray:
@@ -242,7 +206,7 @@ def find_hover(
         the residual and the Jacobian at one point in two calls)."""
         key = np.asarray(z, dtype=float).tobytes()
         if key not in last:
-            r, J, x, u = (np.asarray(a) for a in fns.evaluate(arrays, full(z)))
+            r, J, x, u = (np.asarray(a) for a in evaluate_compiled(arrays, full(z)))
             last.clear()
             last[key] = (r, J if spinning else np.delete(J, 2, axis=1), x, u)
         return last[key]
@@ -293,13 +257,13 @@ def find_hover(
         J = lift(v[:-1])[1] * lift_scale[:, None]
         return np.hstack([J, -np.ones((len(bounded), 1))])
 
-    def polish(z: np.ndarray) -> np.ndarray:
+    def polish(z: np.ndarray, evaluations: int = 200) -> np.ndarray:
         return scipy.optimize.least_squares(
             residual,
             z,
             jac=jacobian,
             method="lm",
-            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200,
+            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=evaluations,
         ).x  # fmt: skip
 
     # Speeds of non-reversing working rotors stay on their lift side (simple bounds).
@@ -314,21 +278,17 @@ def find_hover(
     best: tuple[float, float, np.ndarray] | None = None  # (residual, -margin, z)
     margins: list[float] = []  # of the seeds that solved the hover equations
     tried = 0
-    seeds = np.array(_seeds(model, working, spinning, rng))
-    starts = np.array([full(z) for z in seeds])  # padded to one shape: one compile
-    padded = np.vstack([starts, np.repeat(starts[:1], SCREEN_ROWS - len(starts), axis=0)])
-    screened = np.asarray(fns.screen(arrays, padded))[: len(starts)]
-    screened = screened if spinning else np.delete(screened, 2, axis=1)
-    screen_residual = np.array([np.linalg.norm(residual(z)) for z in screened])
-    screen_residual[~np.isfinite(screen_residual)] = np.inf
-    stalled = [_stalled(residual(z), jacobian(z)) for z in screened]
-    for z0, off in zip(seeds, stalled, strict=True):
+    seeds = _seeds(model, working, spinning, rng)
+    attempts: list[tuple[float, np.ndarray]] = []  # (residual, z) of the stalled seeds
+    for z0 in seeds:
         if len(margins) >= 2 and abs(margins[0] - margins[1]) < MARGIN_TOL:
             break  # two seeds found the same best margin
         tried += 1
-        if off:
-            continue  # the screen left this seed in a local minimum off the equations
         try:
+            short = polish(z0, SCREEN_EVALUATIONS)
+            if _stalled(residual(short), jacobian(short)):
+                attempts.append((float(np.linalg.norm(residual(short))), short))
+                continue  # a local minimum off the equations (STALLED_GRADIENT)
             # A point on the hover equations first (LM); where it solves them, the best margin
             # from it (SLSQP), then the equations polished again.
             candidates = [polish(z0)]
@@ -366,10 +326,9 @@ def find_hover(
             margins = sorted([*margins, -seed_best[1]], reverse=True)
         if best is None or seed_best[:2] < best[:2]:
             best = seed_best
-    if best is None and np.isfinite(screen_residual).any():  # every seed stalled
-        z = screened[int(np.argmin(screen_residual))]
-        margin = float(np.min(ineq(np.append(z, 0.0)))) if bounded else np.inf
-        best = (float(np.min(screen_residual)), -margin, z)
+    for r, z in attempts:  # where no seed solved, the closest point is the attempt reported
+        if best is None or 0.0 < r < best[0]:
+            best = (r, -(float(np.min(ineq(np.append(z, 0.0)))) if bounded else np.inf), z)
     if best is None:
         raise RuntimeError("failure hover search: every seed produced non-finite residuals")
     z = best[2]
