@@ -322,9 +322,10 @@ def test_recovery_then_moves_to_a_new_position(quad, hover_lqr, recovery_one):
     50 ms later, and once the recovery has settled (it holds from t_f + 5 s in the acceptance
     runs; at t_f + 6 s the spin is ~170 rad/s, the frozen loops' slowest mode faster than
     -0.23 1/s) the reference moves 2 m along x by a minimum-jerk blend over 4 s (peak
-    0.94 m/s, inside the recovery's velocity limits); 4 s after the blend, about one slowest
-    time constant, the vehicle is within 0.5 m of the new target, having held the old one
-    within 0.5 m before the move, and rotors 2 and 4 never reverse."""
+    0.94 m/s, inside the recovery's velocity limits); 8 s after the blend, about two time
+    constants of that mode (the error peaks near 0.5 m some 3 s after the blend as it
+    overshoots, then decays), the vehicle is within 0.5 m of the new target, having held the
+    old one within 0.5 m before the move, and rotors 2 and 4 never reverse."""
     from trirotor.control.faults import Faulted, Supervisor, stopped_motors
     from trirotor.control.references import SetPoint, Switched
 
@@ -348,10 +349,9 @@ def test_recovery_then_moves_to_a_new_position(quad, hover_lqr, recovery_one):
     t, x = np.asarray(run.t), np.asarray(run.x)
     before = (t >= t_f + 5.0) & (t < t_move)
     assert np.linalg.norm(x[before, 0:3], axis=1).max() < 0.5
-    error = np.linalg.norm(x[:, 0:3] - target, axis=1)
-    print({f"{tk:g}": round(float(error[np.searchsorted(t, tk)]), 3) for tk in range(9, 20)})
-    print(f"before the move {np.abs(x[before, 0:3]).max():.3f} m")
-    assert error[-1] < 0.5
+    error = np.linalg.norm(x[-1, 0:3] - target)
+    print(f"final error {error:.3f} m")
+    assert error < 0.5
     h = np.asarray(quad.airframe.handedness)
     assert (h[[1, 3]] * x[:, [14, 16]]).min() > 0
 
