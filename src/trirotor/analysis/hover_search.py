@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import equinox as eqx
 import jax
@@ -123,15 +123,11 @@ evaluation limit there (the trirotor's searches with a rotor stopped: every seed
 
 
 @functools.cache
-def _compiled(structure: jax.tree_util.PyTreeDef) -> tuple[Callable[..., Any], ...]:
-    """(the residual, :meth:`_Problem.evaluate`) as functions of (p's arrays, z), called through
-    ``jax.jit``'s C++ dispatch: the search calls them tens of thousands of times, where
-    ``eqx.filter_jit``'s Python partition of p cost milliseconds a call. One compile each per
-    airframe structure; the residual alone serves the solvers' trial points."""
-    return (
-        jax.jit(lambda arrays, z: structure.unflatten(arrays).residual(z)[0]),
-        jax.jit(lambda arrays, z: structure.unflatten(arrays).evaluate(z)),
-    )
+def _compiled(structure: jax.tree_util.PyTreeDef) -> Callable[..., tuple[jax.Array, ...]]:
+    """:meth:`_Problem.evaluate` as a function of (p's arrays, z), called through ``jax.jit``'s
+    C++ dispatch: the search calls it tens of thousands of times, where ``eqx.filter_jit``'s
+    Python partition of p cost milliseconds a call. One compile per airframe structure."""
+    return jax.jit(lambda arrays, z: structure.unflatten(arrays).evaluate(z))
 
 
 def _stalled(r: np.ndarray, J: np.ndarray) -> bool:
@@ -197,7 +193,7 @@ def find_hover(
     mask = jnp.asarray([float(i in f0) for i in range(n)])
     scales = (jnp.asarray(speed), jnp.asarray(rate_scale), jnp.asarray(torque))
     p = unnamed(_Problem(model, jnp.asarray(float(spinning)), mask, *scales))
-    residual_compiled, evaluate_compiled = _compiled(jax.tree_util.tree_structure(p))
+    evaluate_compiled = _compiled(jax.tree_util.tree_structure(p))
     arrays = jax.tree_util.tree_leaves(p)
     last: dict[bytes, tuple[np.ndarray, ...]] = {}
 
@@ -206,8 +202,8 @@ def find_hover(
         return np.asarray(z, dtype=float) if spinning else np.insert(z, 2, 0.0)
 
     def evaluate(z: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(residual, Jacobian, state, torques) at z, the last point's kept (the Jacobian is
-        asked for again at a solver's end point)."""
+        """(residual, Jacobian, state, torques) at z, the last point's kept (scipy asks for
+        the residual and the Jacobian at one point in two calls)."""
         key = np.asarray(z, dtype=float).tobytes()
         if key not in last:
             r, J, x, u = (np.asarray(a) for a in evaluate_compiled(arrays, full(z)))
@@ -216,10 +212,10 @@ def find_hover(
         return last[key]
 
     def residual(z: np.ndarray) -> np.ndarray:
-        return np.asarray(residual_compiled(arrays, full(z)))
+        return evaluate(z)[0].copy()  # copies: the solvers may write into what they get
 
     def jacobian(z: np.ndarray) -> np.ndarray:
-        return evaluate(z)[1].copy()  # a copy: the solvers may write into what they get
+        return evaluate(z)[1].copy()
 
     def lift(z: np.ndarray) -> np.ndarray:
         """Thrusts over k_i Omega_h^2 (dimensionless) of the bounded rotors, and d/dz."""
