@@ -163,11 +163,13 @@ def test_report_markdown_has_the_table_and_every_section(report, analysis):
 
 def test_rotor_failure_section_in_both_reports(report):
     """The rotor-failure section holds, per preset, one row per single failure (the quick
-    budget's sets), and each row's "what remains" is analyze_failure's verdict for that set,
-    computed again here; the quadrotor spins on a pair once the opposite rotor is stopped
-    (Mueller and D'Andrea), the hexarotor recovers at rest on four (docs/failure.md)."""
+    budget's sets) in report.md and report.html; the quadrotor's rows are analyze_failure's for
+    the same sets, computed again here (the other presets' analyses are tested in
+    test_failure.py), and it recovers by spinning once the opposite rotor is stopped (Mueller
+    and D'Andrea); the paper preset keeps no hover, the hexarotor a spinning one
+    (docs/failure.md)."""
     from trirotor import EulerModel, preset
-    from trirotor.analysis.failure import analyze_failure, failure_sets
+    from trirotor.analysis.failure import analyze_failure
     from trirotor.reproduce.evidence import FAILURE_PRESETS
     from trirotor.reproduce.evidence_types import FailureTable
     from trirotor.reproduce.render import FAILURE_COLUMNS, failure_rows
@@ -177,21 +179,20 @@ def test_rotor_failure_section_in_both_reports(report):
     section = text.split('<a id="failure"></a>')[1]
     verdicts = {}
     for name in FAILURE_PRESETS:
-        model = EulerModel(preset(name))
-        table = FailureTable(name, tuple(analyze_failure(model, s) for s in failure_sets(
-            model.n_inputs, max_size=1)))  # fmt: skip
-        rows = failure_rows(table)
+        n = preset(name).n_rotors
         block = section.split(f"**{name}**")[1].split("\n\n")[1].splitlines()[2:]
         cells = [[c.strip() for c in line.strip("|").split(" | ")] for line in block]
-        assert [c[0] for c in cells] == [str(i) for i in range(1, model.n_inputs + 1)]
-        assert [c[1] for c in cells] == [a.remains for a in table.analyses]
-        assert cells == [list(r) for r in rows]
+        assert [c[0] for c in cells] == [str(i) for i in range(1, n + 1)]
+        assert {len(c) for c in cells} == {len(FAILURE_COLUMNS)}
         html_table = page.split(f'id="failure-{name}"')[1].split("</table>")[0]
-        assert html_table.count("<tr>") == len(rows) + 1 and len(cells[0]) == len(FAILURE_COLUMNS)
-        verdicts[name] = {a.remains for a in table.analyses}
-        recovery = {a.recovery.flown is a.recovery.equilibrium for a in table.analyses
-                    if a.recovery is not None}  # fmt: skip
-        assert recovery == {"paper": set(), "quadrotor": {False}, "hexarotor": {True}}[name]
+        assert html_table.count("<tr>") == n + 1
+        verdicts[name] = {c[1] for c in cells}
+        if name == "quadrotor":
+            model = EulerModel(preset(name))
+            table = FailureTable(name, tuple(analyze_failure(model, (i,)) for i in range(1, n + 1)))
+            assert cells == [list(r) for r in failure_rows(table)]
+            recoveries = [a.recovery for a in table.analyses]
+            assert {r.flown is r.equilibrium for r in recoveries if r is not None} == {False}
     assert verdicts == {"paper": {"none"}, "quadrotor": {"none"}, "hexarotor": {"spinning hover"}}
 
 
