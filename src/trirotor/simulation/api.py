@@ -19,7 +19,7 @@ from trirotor.simulation.runs import BACKENDS, Runs, prepare, record, rotor_limi
 from trirotor.simulation.steps import closed_loop_jumps
 from trirotor.trajectory import Trajectory
 
-__all__ = ["simulate", "simulate_ensemble"]
+__all__ = ["ensemble_runs", "simulate", "simulate_ensemble"]
 
 Controller = Callable[[jax.Array, jax.Array], jax.Array]
 
@@ -115,6 +115,27 @@ def simulate_ensemble(
     fault times). Every run steps onto the jump times of all (``jump_times``, the controllers'
     and the faults')."""
     _check_backend(backend)
+    runs = ensemble_runs(
+        models, controllers, x0s, t_span, saveat=saveat, settings=settings,
+        jump_times=jump_times, faults=faults, **options,
+    )  # fmt: skip
+    return _dispatch(runs, backend, batch=False)
+
+
+def ensemble_runs(
+    models: Sequence[QuaternionModel],
+    controllers: Sequence[Controller | None],
+    x0s: Sequence[Sequence[float]] | np.ndarray,
+    t_span: tuple[float, float],
+    *,
+    saveat: int | Sequence[float] = 201,
+    settings: dict[str, Any] | None = None,
+    jump_times: Sequence[float] = (),
+    faults: Sequence[Sequence[Fault]] | None = None,
+    **options: Any,
+) -> Runs:
+    """The validated runs of :func:`simulate_ensemble` (same arguments, no backend), for a
+    backend to integrate."""
     if not len(models) == len(controllers) == len(x0s):
         raise ValueError(
             f"models, controllers, x0s: need equal lengths, got {len(models)}, "
@@ -158,5 +179,5 @@ def simulate_ensemble(
         plants, controllers, np.stack(states), t0, t1, ts, opts, [f for f, _ in limits],
         [c for _, c in limits], jumps, records,
     )  # fmt: skip
-    diffrax_backend.solve_trees(runs)  # the same structure check for both backends
-    return _dispatch(runs, backend, batch=False)
+    diffrax_backend.check_structure(runs)  # the same structure check for both backends
+    return runs

@@ -6,7 +6,7 @@ Options, events, statuses and messages are those of :mod:`trirotor.simulation.ru
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import diffrax
@@ -167,6 +167,22 @@ def _steps(opts: SimulationOptions, jumps: np.ndarray, t0: float, t1: float) -> 
     return jnp.asarray(jumps if opts.dt is None else fixed_step_grid(t0, t1, opts.dt, jumps))
 
 
+def _run_tree(runs: Runs, i: int) -> _Run:
+    """Run i's solve pytree (airframe names stripped: one compile per structure)."""
+    p, c = runs.plants[i], runs.controllers[i]
+    return unnamed(_Run(p, c, jnp.asarray(runs.floors[i]), jnp.asarray(runs.ceilings[i]),
+                        runs.options))  # fmt: skip
+
+
+def _check_structure(trees: Sequence[_Run]) -> None:
+    parts = [eqx.partition(t, eqx.is_array) for t in trees]
+    static = parts[0][1]
+    if any(
+        jax.tree.structure(p[0]) != jax.tree.structure(parts[0][0]) or p[1] != static for p in parts
+    ):
+        raise ValueError("models, controllers, faults: every run must have the same structure")
+
+
 def solve_trees(runs: Runs) -> list[_Run]:
     """The solves' pytrees (airframe names stripped: one compile per structure).
 
@@ -176,18 +192,27 @@ def solve_trees(runs: Runs) -> list[_Run]:
     """
     built: dict[tuple, _Run] = {}  # one tree per distinct run (a sweep repeats its setups)
     trees = []
-    for p, c, f, g in zip(runs.plants, runs.controllers, runs.floors, runs.ceilings, strict=True):
-        key = (id(p), id(c), f, g)
+    for i, key in enumerate(zip(map(id, runs.plants), map(id, runs.controllers), runs.floors,
+                                runs.ceilings, strict=True)):  # fmt: skip
         if key not in built:
-            built[key] = unnamed(_Run(p, c, jnp.asarray(f), jnp.asarray(g), runs.options))
+            built[key] = _run_tree(runs, i)
         trees.append(built[key])
-    parts = [eqx.partition(t, eqx.is_array) for t in built.values()]
-    static = parts[0][1]
-    if any(
-        jax.tree.structure(p[0]) != jax.tree.structure(parts[0][0]) or p[1] != static for p in parts
-    ):
-        raise ValueError("models, controllers, faults: every run must have the same structure")
+    _check_structure(list(built.values()))
     return trees
+
+
+def check_structure(runs: Runs) -> None:
+    """The check of :func:`solve_trees` without building every run's tree: one run of each
+    distinct plant and controller (the event limits are numbers, the same structure in all).
+
+    Raises:
+        ValueError: as :func:`solve_trees`.
+    """
+    first: dict[tuple[int, int], int] = {}
+    for i, key in enumerate(zip(map(id, runs.plants), map(id, runs.controllers), strict=True)):
+        first.setdefault(key, i)
+    if len(first) > 1:
+        _check_structure([_run_tree(runs, i) for i in first.values()])
 
 
 def simulate_jax(runs: Runs, *, batch: bool) -> list[Trajectory]:

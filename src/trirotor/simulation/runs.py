@@ -43,6 +43,8 @@ __all__ = [
     "LongRunWarning",
     "Runs",
     "SimulationOptions",
+    "final_status",
+    "kept_samples",
     "message",
     "prepare",
     "trajectory",
@@ -296,6 +298,30 @@ def non_finite_cause(plant: FaultedPlant, controller: Any, t: float, x: np.ndarr
     return None
 
 
+def kept_samples(t: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Which raw samples a run keeps, for runs of ``count[i]`` samples in the rows of ``t``
+    (N, S): both backends save the requested times and, to keep the state at an event, the end
+    time (diffrax SaveAt(ts, t1=True)); a run that reaches t1 = ts[-1] saves t1 twice. The last
+    of equal times is kept."""
+    index = np.arange(t.shape[1])
+    last = index == (count[:, None] - 1)
+    later = np.concatenate([t[:, 1:] > t[:, :-1], np.zeros((len(t), 1), dtype=bool)], axis=1)
+    return (index < count[:, None]) & (later | last)
+
+
+def final_status(
+    status: str, plant: FaultedPlant, controller: Any, t_end: float, x_end: np.ndarray
+) -> tuple[str, str | None]:
+    """A raw run's status and, if it stopped non-finite, the cause (:func:`non_finite_cause`):
+    a run that hit its step limit because the closed loop is not finite where it stopped (an
+    adaptive solver rejects such steps until the limit) is ``non_finite``; a ``non_finite`` run
+    stays so."""
+    if status not in ("non_finite", "max_steps"):
+        return status, None
+    cause = non_finite_cause(plant, controller, t_end, x_end)
+    return ("non_finite" if cause is not None else status), cause
+
+
 def trajectory(
     t: np.ndarray,
     x: np.ndarray,
@@ -308,21 +334,14 @@ def trajectory(
     plant: FaultedPlant,
     controller: Any,
 ) -> Trajectory:
-    """A raw run (its finite samples) as a Trajectory, with the message of its status.
-
-    A run that hit its step limit because the closed loop is not finite where it stopped (an
-    adaptive solver rejects such steps until the limit) is ``non_finite``, as is one whose state
-    became non-finite; the message names the first non-finite quantity."""
+    """A raw run (its finite samples) as a Trajectory (:func:`kept_samples`), with its
+    :func:`final_status` and the message of it; the message of a non-finite run names the
+    first non-finite quantity."""
     if len(t) == 0:
         raise ValueError("run: no finite state was saved")
-    # Both backends save the requested times and, to keep the state at an event, the end time
-    # (diffrax SaveAt(ts, t1=True)); a run that reaches t1 = ts[-1] saves t1 twice. Keep one.
-    keep = np.append(np.diff(t) > 0, True)
+    keep = kept_samples(t[None], np.array([len(t)]))[0]
     t, x, u, y, r = t[keep], x[keep], u[keep], y[keep], r[keep]
-    cause = None
-    if status in ("non_finite", "max_steps"):
-        cause = non_finite_cause(plant, controller, float(t[-1]), x[-1])
-        status = "non_finite" if cause is not None else status
+    status, cause = final_status(status, plant, controller, float(t[-1]), x[-1])
     return Trajectory(
         t=t, x=x, u=u, output=y, reference=r, status=status,
         message=message(status, float(t[-1]), x[-1], floor, cause), settings=settings,

@@ -1,4 +1,5 @@
-"""One Dask task: the runs of one chunk on the numba fast path, and their metrics.
+"""One Dask task: the runs of one chunk on the numba fast path, and their metrics, computed
+from the kernels' outputs for the whole chunk at once (no Trajectory objects).
 
 The chunk is one batch: at a fixed RK4 step (the sweeps' usual solver) the lanes kernel
 integrates its runs in lockstep, otherwise the per-run batch kernel
@@ -20,8 +21,9 @@ import numpy as np
 
 from trirotor.model.rotation import quaternion_from_euler
 from trirotor.scenarios import Setup
-from trirotor.simulation import simulate_ensemble
-from trirotor.sweeps.metrics import run_metrics
+from trirotor.simulation.api import ensemble_runs
+from trirotor.simulation.runs import STATUSES, final_status
+from trirotor.sweeps.metrics import RawRuns, run_metrics
 from trirotor.sweeps.plan import Plan
 from trirotor.sweeps.store import sample_times
 
@@ -71,6 +73,34 @@ def initial_states(plan: Plan, setups: list[Setup], points: list[tuple[int, ...]
     return X
 
 
+def _raw_runs(setups: list[Setup], X: np.ndarray, data: dict, name: str) -> RawRuns:
+    """The runs from the states X, each under its setup, on the numba fast path."""
+    from trirotor.simulation.fast.simulate import integrate_runs  # numba: only when run
+
+    runs = ensemble_runs(
+        [s.model for s in setups], [s.controller for s in setups], X,
+        (0.0, float(data["duration"])), saveat=int(data.get("saveat", 1001)),
+        settings={"sweep": name}, faults=[list(s.faults) for s in setups],
+        **dict(data.get("solver", {})),
+    )  # fmt: skip
+    with _LOCK:
+        out, lowered = integrate_runs(runs)
+    if not out["count"].all():
+        raise ValueError("run: no finite state was saved")
+    last = out["count"] - 1
+    status = out["status"].copy()
+    for i in np.flatnonzero(status == STATUSES.index("max_steps")):  # the rest are final
+        final, _ = final_status(
+            "max_steps", runs.plants[i], runs.controllers[i], float(out["t"][i, last[i]]),
+            out["x"][i, last[i]],
+        )  # fmt: skip
+        status[i] = STATUSES.index(final)
+    return RawRuns(
+        out["t"], out["x"], out["r"], out["count"], status,
+        np.array([lc.has_reference for lc in lowered]),
+    )  # fmt: skip
+
+
 def run_chunk(plan: Plan, chunk: tuple[int, ...], base: Setup | None) -> dict[str, np.ndarray]:
     """The chunk's metrics, each shaped as the chunk's region (then time, state for the
     trajectory). ``base`` is the setup of every run when the sweep has no parameter axes."""
@@ -80,15 +110,9 @@ def run_chunk(plan: Plan, chunk: tuple[int, ...], base: Setup | None) -> dict[st
     for index in itertools.product(*(range(s.start, s.stop) for s in region)):
         setups.append(base if base is not None else _setup(plan, index[:n_parameters]))
         points.append(index[n_parameters:])
-    data = plan.scenario.data
     X = initial_states(plan, setups, points)
-    with _LOCK:
-        runs = simulate_ensemble(
-            [s.model for s in setups], [s.controller for s in setups], X,
-            (0.0, float(data["duration"])), saveat=int(data.get("saveat", 1001)),
-            backend="numba", settings={"sweep": plan.spec.name},
-            faults=[list(s.faults) for s in setups], **dict(data.get("solver", {})),
-        )  # fmt: skip
-    values = run_metrics(runs, [s.hover for s in setups], plan.spec.metrics, sample_times(plan))
+    raw = _raw_runs(setups, X, plan.scenario.data, plan.spec.name)
+    attitudes = np.array([s.hover.attitude for s in setups], dtype=float)
+    values = run_metrics(raw, attitudes, plan.spec.metrics, sample_times(plan))
     shape = tuple(s.stop - s.start for s in region)
     return {k: v.reshape(shape + v.shape[1:]) for k, v in values.items()}

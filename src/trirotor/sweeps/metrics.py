@@ -1,4 +1,5 @@
-"""The outcomes a sweep keeps per run, computed from its trajectory.
+"""The outcomes a sweep keeps per run, computed from a chunk's raw kernel outputs at once
+(arrays over the chunk's runs and their saved samples, no per-run objects).
 
 - ``status``: the run's status code (index into :data:`trirotor.simulation.runs.STATUSES`;
   the stored variable says which is which) and ``t_end``, the time it stopped;
@@ -12,25 +13,41 @@
   the tilt within ``settle_tilt_deg``; NaN if it never does or the run stopped;
 - ``outcome``: 0 upright hover (completed within ``upright_deg``), 1 another attitude
   (completed), 2 stopped by an event (``status`` says which).
+
+Each run's samples are those its Trajectory would hold
+(:func:`~trirotor.simulation.runs.kept_samples`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from dataclasses import dataclass
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.analysis.equilibria import Equilibrium, vertical_in_body
+from trirotor.analysis.equilibria import vertical_in_body
 from trirotor.model.rotation import euler_from_quaternion
-from trirotor.simulation.runs import STATUSES
+from trirotor.simulation.runs import STATUSES, kept_samples
 from trirotor.sweeps.spec import Metrics
-from trirotor.trajectory import Trajectory
 
-__all__ = ["OUTCOMES", "run_metrics"]
+__all__ = ["OUTCOMES", "RawRuns", "run_metrics"]
 
 OUTCOMES = ("upright", "other_attitude", "stopped")
+
+
+@dataclass(frozen=True)
+class RawRuns:
+    """A chunk's runs as the kernels left them: ``t`` (N, S) and ``x`` (N, S, states) with
+    ``count[i]`` samples in row i (the slots after them repeat the last), ``r`` (N, S, 3) the
+    reference where ``has_reference[i]``, ``status`` (N,) the final status codes."""
+
+    t: np.ndarray
+    x: np.ndarray
+    r: np.ndarray
+    count: np.ndarray
+    status: np.ndarray
+    has_reference: np.ndarray
 
 
 @jax.jit
@@ -46,74 +63,80 @@ def _tilt(X: jax.Array, hover_attitudes: jax.Array) -> jax.Array:
     return jax.vmap(one)(X, hover_attitudes)
 
 
-def _tilts_deg(runs: Sequence[Trajectory], hovers: Sequence[Equilibrium]) -> list[np.ndarray]:
-    """Each run's tilt (deg) from its hover attitude at every saved state: one call, padded
-    to a power of two rows (few compiles)."""
-    X = np.concatenate([r.x for r in runs])
-    A = np.concatenate(
-        [np.tile(h.attitude, (len(r.x), 1)) for r, h in zip(runs, hovers, strict=True)]
-    )
+def _tilts_deg(x: np.ndarray, attitudes: np.ndarray) -> np.ndarray:
+    """The tilt (deg) of every sample x (N, S, states) from its run's hover attitude
+    (N, 2): one call, padded to a power of two rows (few compiles)."""
+    N, S = x.shape[:2]
+    X = x.reshape(N * S, -1)
+    A = np.repeat(attitudes, S, axis=0)
     rows = 1 << (len(X) - 1).bit_length()
     X = np.concatenate([X, np.tile(X[:1], (rows - len(X), 1))])
     A = np.concatenate([A, np.tile(A[:1], (rows - len(A), 1))])
     tilt = np.degrees(np.asarray(_tilt(jnp.asarray(X), jnp.asarray(A))))
-    return np.split(tilt[: sum(len(r.x) for r in runs)], np.cumsum([len(r.x) for r in runs])[:-1])
+    return tilt[: N * S].reshape(N, S)
 
 
-def _settling(t: np.ndarray, ok: np.ndarray) -> float:
-    bad = np.flatnonzero(~ok)
-    if not bad.size:
-        return float(t[0])
-    return float(t[bad[-1] + 1]) if bad[-1] + 1 < len(t) else np.nan
+def _first(mask: np.ndarray) -> np.ndarray:
+    """The index of each row's first True (0 where none)."""
+    return np.argmax(mask, axis=1)
+
+
+def _settling(t: np.ndarray, ok: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    """Per row: the time of the first kept sample after the last kept one not ``ok`` (the
+    first kept sample's if all are ok; NaN if the last one is not)."""
+    rows = np.arange(len(t))
+    bad = kept & ~ok
+    index = np.arange(t.shape[1])
+    last_bad = t.shape[1] - 1 - _first(bad[:, ::-1])
+    after = kept & (index > last_bad[:, None])
+    settled = np.where(after.any(axis=1), t[rows, _first(after)], np.nan)
+    return np.where(bad.any(axis=1), settled, t[rows, _first(kept)])
 
 
 def run_metrics(
-    runs: Sequence[Trajectory],
-    hovers: Sequence[Equilibrium],
+    raw: RawRuns,
+    hover_attitudes: np.ndarray,
     metrics: Metrics,
     sample_times: np.ndarray | None,
 ) -> dict[str, np.ndarray]:
-    """One array (len(runs),) per kept metric (``status`` adds ``t_end``); with
-    ``sample_times``, ``trajectory`` (len(runs), samples, states): the saved states at those
-    times, NaN after a run stopped."""
-    n = len(runs)
-    tilts = _tilts_deg(runs, hovers)
-    completed = np.array([r.status == "completed" for r in runs])
-    final_tilt = np.array([t[-1] for t in tilts])
+    """One array (N,) per kept metric (``status`` adds ``t_end``); with ``sample_times``,
+    ``trajectory`` (N, samples, states): the saved states at those times, NaN after a run
+    stopped. ``hover_attitudes`` (N, 2): each run's hover (phi*, theta*)."""
+    n = len(raw.t)
+    rows = np.arange(n)
+    kept = kept_samples(raw.t, raw.count)
+    first, last = _first(kept), raw.count - 1
+    tilts = _tilts_deg(raw.x, hover_attitudes)
+    completed = raw.status == STATUSES.index("completed")
+    final_tilt = tilts[rows, last]
     values: dict[str, np.ndarray] = {
-        "status": np.array([STATUSES.index(r.status) for r in runs], dtype=np.int8),
-        "t_end": np.array([r.t_end for r in runs]),
-        "initial_tilt_deg": np.array([t[0] for t in tilts]),
+        "status": raw.status.astype(np.int8),
+        "t_end": raw.t[rows, last],
+        "initial_tilt_deg": tilts[rows, first],
         "final_tilt_deg": final_tilt,
-        "max_tilt_deg": np.array([t.max() for t in tilts]),
+        "max_tilt_deg": np.where(kept, tilts, -np.inf).max(axis=1),
         "outcome": np.where(completed, np.where(final_tilt < metrics.upright_deg, 0, 1), 2).astype(
             np.int8
         ),
     }
-    errors = [
-        np.linalg.norm(r.position - r.reference, axis=1) if r.reference.shape[1] else None
-        for r in runs
-    ]
-    values["final_position_error"] = np.array([np.nan if e is None else e[-1] for e in errors])
-    values["rotor_speed_margin"] = np.array(
-        [np.abs(r.rotor_speeds).min() / np.abs(r.rotor_speeds[0]).max() for r in runs]
+    errors = np.linalg.norm(raw.x[:, :, 0:3] - raw.r, axis=-1)
+    values["final_position_error"] = np.where(raw.has_reference, errors[rows, last], np.nan)
+    speeds = np.abs(raw.x[:, :, 13:])
+    lowest = np.where(kept[:, :, None], speeds, np.inf).min(axis=(1, 2))
+    values["rotor_speed_margin"] = lowest / speeds[rows, first].max(axis=1)
+    ok = (errors <= metrics.settle_position) & (tilts <= metrics.settle_tilt_deg)
+    values["settling_time"] = np.where(
+        completed & raw.has_reference, _settling(raw.t, ok, kept), np.nan
     )
-    values["settling_time"] = np.array(
-        [
-            _settling(r.t, (e <= metrics.settle_position) & (t <= metrics.settle_tilt_deg))
-            if done and e is not None
-            else np.nan
-            for r, e, t, done in zip(runs, errors, tilts, completed, strict=True)
-        ]
-    )
-    kept = {k: values[k] for k in metrics.keep}
+    out = {k: values[k] for k in metrics.keep}
     if "status" in metrics.keep:
-        kept["t_end"] = values["t_end"]
+        out["t_end"] = values["t_end"]
     if sample_times is not None:
-        out = np.full((n, len(sample_times), runs[0].x.shape[1]), np.nan)
-        for i, r in enumerate(runs):
-            at = np.searchsorted(r.t, sample_times)
-            hit = (at < len(r.t)) & (r.t[np.minimum(at, len(r.t) - 1)] == sample_times)
-            out[i, hit] = r.x[at[hit]]
-        kept["trajectory"] = out
-    return kept
+        trajectory = np.full((n, len(sample_times), raw.x.shape[2]), np.nan)
+        for i in range(n):
+            t, x = raw.t[i, kept[i]], raw.x[i, kept[i]]
+            at = np.searchsorted(t, sample_times)
+            hit = (at < len(t)) & (t[np.minimum(at, len(t) - 1)] == sample_times)
+            trajectory[i, hit] = x[at[hit]]
+        out["trajectory"] = trajectory
+    return out

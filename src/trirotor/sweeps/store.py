@@ -138,6 +138,7 @@ class SweepStore:
         self.path = path
         self.plan = plan
         self.group = zarr.open_group(str(path), mode="r+", use_consolidated=False)
+        self._arrays: dict[str, Any] = {}  # opened once: each open reads its metadata
 
     @staticmethod
     def check_new(path: str | os.PathLike[str]) -> Path:
@@ -208,8 +209,13 @@ class SweepStore:
         """Write a finished chunk's arrays, then its completion marker."""
         region = self.plan.region(chunk)
         for name, array in values.items():
-            self.group[name][region] = array
-        self.group["progress/done"][chunk] = 1
+            self._array(name)[region] = array
+        self._array("progress/done")[chunk] = 1
+
+    def _array(self, name: str) -> Any:
+        if name not in self._arrays:
+            self._arrays[name] = self.group[name]
+        return self._arrays[name]
 
 
 def open_sweep(path: str | os.PathLike[str]) -> xr.Dataset:

@@ -21,7 +21,7 @@ from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajecto
 from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
 
-__all__ = ["plant_parameters", "run_batch", "simulate_numba", "warm_up"]
+__all__ = ["integrate_runs", "plant_parameters", "run_batch", "simulate_numba", "warm_up"]
 
 
 def _clip_floor(t1: float) -> float:
@@ -139,14 +139,16 @@ def plant_parameters(kernels: CompiledModel, plant: FaultedPlant) -> np.ndarray:
     return np.concatenate([*phases, np.asarray(plant.times, dtype=np.float64)])
 
 
-def simulate_numba(runs: Runs) -> list[Trajectory]:
-    """Integrate the runs on the kernels: all share one kernel module (rotor count and
-    conventions) and one controller structure."""
+def integrate_runs(runs: Runs) -> tuple[dict[str, np.ndarray], list[LoweredController]]:
+    """Integrate the runs on the kernels: the raw outputs of :func:`run_batch` and each run's
+    lowered controller. All runs share one kernel module (rotor count and conventions) and one
+    controller structure."""
     plants, controllers, opts = runs.plants, runs.controllers, runs.options
     plant = plants[0].model
     kernels = compile_model(plant, controller=controllers[0])
     key = (plant.n_inputs, plant.reaction, plant.rotor_drag)
-    if any((p.model.n_inputs, p.model.reaction, p.model.rotor_drag) != key for p in plants):
+    distinct = {id(p): p for p in plants}.values()  # a sweep repeats its plants
+    if any((p.model.n_inputs, p.model.reaction, p.model.rotor_drag) != key for p in distinct):
         raise ValueError("models: every run must have the same rotor count and conventions")
     cache: dict[int, LoweredController] = {}
     lowered = []
@@ -158,10 +160,7 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
         lc.kind != lowered[0].kind or lc.params.shape != lowered[0].params.shape for lc in lowered
     ):
         raise ValueError("controllers: every run must have the same controller structure")
-    vectors: dict[int, np.ndarray] = {}
-    for p in plants:
-        if id(p) not in vectors:
-            vectors[id(p)] = plant_parameters(kernels, p)
+    vectors = {id(p): plant_parameters(kernels, p) for p in distinct}
     ps = np.stack([vectors[id(p)] for p in plants])
     cps = np.stack([lc.params for lc in lowered])
     limits = np.array(
@@ -172,6 +171,12 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
         kernels, lowered[0], runs.x0s, ps, cps, limits, runs.ts, opts, runs.t0, runs.t1,
         runs.jumps,
     )  # fmt: skip
+    return out, lowered
+
+
+def simulate_numba(runs: Runs) -> list[Trajectory]:
+    """The runs' Trajectory objects, integrated by :func:`integrate_runs`."""
+    out, lowered = integrate_runs(runs)
     trajectories = []
     for i in range(len(runs.x0s)):
         settings = {**runs.records[i], "backend": "numba"}
