@@ -94,7 +94,8 @@ def to_markdown(r: dict[str, Any]) -> str:
         f"; through simulate() (Trajectory objects included) {rate(b)} ({b['completed']} of "
         f"{b['runs']} completed).",
         f"Sweep of {sw['runs']} runs (roll x pitch, {sw['steps_per_run']} RK4 steps each) through "
-        f"a {sw['workers']}-worker Dask LocalCluster, {sw['runs_per_chunk']} runs per chunk: "
+        f"a {sw['workers']}-worker Dask LocalCluster, {sw['runs_per_chunk']} runs per chunk "
+        f"({sw['chunks']} chunks): "
         f"{sw['wall_time']:.2f} s, {rate(sw)} = {sw['fraction_of_raw']:.0%} of the raw lanes "
         f"kernel on the same runs in this process ({sw['raw_lanes_wall_time']:.2f} s); "
         f"{sw['completed']} of {sw['runs']} completed; the first sweep of that shape on the "

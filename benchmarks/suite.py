@@ -280,16 +280,24 @@ def fast_batch(budget: Budget) -> dict[str, Any]:
     }
 
 
+def _rows_per_chunk(side: int, workers: int, chunks: int) -> int:
+    """Rows of the side x side grid per chunk: the divisor of ``side`` nearest ``side /
+    chunks`` that makes the chunks a multiple of ``workers`` (no worker idles at the end)."""
+    fits = [r for r in range(1, side + 1) if side % r == 0 and (side // r) % workers == 0]
+    return min(fits or [1], key=lambda r: abs(r - side / chunks))
+
+
 def sweep_throughput(budget: Budget, workers: int = 2, chunks: int = 16) -> dict[str, Any]:
     """A roll x pitch sweep of ``h2-spiral`` (``budget.batch`` runs, RK4 at ``budget.dt`` over
-    ``budget.batch_duration``, in about ``chunks`` chunks) through a ``workers``-worker
-    LocalCluster on 127.0.0.1, from the
+    ``budget.batch_duration``, in about ``chunks`` chunks, a multiple of ``workers``) through a
+    ``workers``-worker LocalCluster on 127.0.0.1, from the
     call of :func:`trirotor.sweeps.sweep` to its opened store; the cluster is started before
     the timing, and its workers have run a sweep of the same shape under another name (they
     have loaded the kernels and JAX has compiled the chunk's per-shape helpers, initial
     attitudes and metrics, as the raw kernel is timed compiled). Its workers are
     those of the embedded cluster of ``trirotor sweep`` (single-threaded processes, one numba
-    thread each); against the raw lanes kernel on the same runs in this process."""
+    thread each); against the raw lanes kernel on the same runs in this process. The two
+    alternate, best of ``budget.repeat`` each (each sweep under a new name: a new store)."""
     import tempfile
 
     from distributed import Client, LocalCluster
@@ -301,20 +309,22 @@ def sweep_throughput(budget: Budget, workers: int = 2, chunks: int = 16) -> dict
 
     side = math.isqrt(budget.batch)
     steps = fixed_step_count(0.0, budget.batch_duration, budget.dt)
+    per_chunk = side * _rows_per_chunk(side, workers, chunks)
 
     def spec(n: int, name: str) -> SweepSpec:
         axes = tuple(Grid(f"state.{a}_deg", -10.0, 10.0, n) for a in ("roll", "pitch"))
         overrides = {"duration": budget.batch_duration, "saveat": 11, "solver.solver": "rk4",
                      "solver.dt": budget.dt}  # fmt: skip
         metrics = Metrics(keep=("status", "final_position_error", "final_tilt_deg"))
-        return SweepSpec("h2-spiral", axes, overrides, metrics, side * side // chunks, name)
+        return SweepSpec("h2-spiral", axes, overrides, metrics, per_chunk, name)
 
-    timed = spec(side, "bench")
-    plan = make_plan(timed)
+    plan = make_plan(spec(side, "bench"))
     setup = plan.scenario.setup()
     points = [(i, j) for i in range(side) for j in range(side)]
     X = initial_states(plan, [setup] * len(points), points)
-    raw_wall, _ = _raw_batch(X, budget.batch_duration, budget.dt)(True)
+    raw = _raw_batch(X, budget.batch_duration, budget.dt)
+    raw(True)  # compiled (or loaded) before the timings
+    raw_wall = wall = math.inf
     with (
         tempfile.TemporaryDirectory() as tmp,
         LocalCluster(
@@ -327,16 +337,20 @@ def sweep_throughput(budget: Budget, workers: int = 2, chunks: int = 16) -> dict
         start = time.perf_counter()
         sweep(spec(side, "warm-up"), Path(tmp) / "warm.zarr", scheduler=address)
         first = time.perf_counter() - start
-        start = time.perf_counter()
-        result = sweep(timed, Path(tmp) / "bench.zarr", scheduler=address)
-        wall = time.perf_counter() - start
-        completed = int((result["status"].values == 0).sum())
+        for k in range(budget.repeat):
+            raw_wall = min(raw_wall, raw(True)[0])
+            start = time.perf_counter()
+            result = sweep(spec(side, f"bench-{k}"), Path(tmp) / f"bench-{k}.zarr",
+                           scheduler=address)  # fmt: skip
+            wall = min(wall, time.perf_counter() - start)
+            completed = int((result["status"].values == 0).sum())
     state_steps = side * side * steps
     return {
         "runs": side * side,
         "steps_per_run": steps,
         "workers": workers,
-        "runs_per_chunk": timed.runs_per_chunk,
+        "runs_per_chunk": per_chunk,
+        "chunks": plan.grid[0] * plan.grid[1],
         "completed": completed,
         "first_sweep_wall_time": first,
         "wall_time": wall,
