@@ -1,7 +1,7 @@
 """A sweep's stored metrics against the same runs as Trajectory objects: every metric computed
 here from ``simulate_ensemble``'s trajectories by the definitions of
 :mod:`trirotor.sweeps.metrics` (tilt by ``tilt_from_hover``), for runs that complete, stop
-early (a rotor stops) and hit their step limit, on the lanes kernel and the per-run one.
+early (at a rotor-speed floor) and hit their step limit, on the lanes kernel and the per-run one.
 
 Slow: the kernels (compiled, or loaded from the run's kernel cache) and two sweeps in this
 process."""
@@ -59,7 +59,10 @@ def _expected(run: tr.Trajectory, hover, metrics: Metrics, times: np.ndarray) ->
 @pytest.mark.parametrize(
     "solver, statuses",
     [
-        ({"solver.solver": "rk4", "solver.dt": 1e-3}, {"completed", "alpha_singular"}),
+        (  # a rotor-speed floor at half the initial speed stops about half the runs
+            {"solver.solver": "rk4", "solver.dt": 1e-3, "solver.rotor_margin": 0.5},
+            {"completed", "alpha_singular"},
+        ),
         ({"solver.max_steps": 60}, {"max_steps"}),
     ],
     ids=["rk4-lanes", "tsit5-step-limit"],
