@@ -80,7 +80,7 @@ def run_batch(
             f"lanes: the lanes kernel takes solver='rk4' at a fixed dt, got {opts.solver!r} "
             f"with dt={opts.dt}"
         )
-    faulted = ps.shape[1] != kernels.n_parameters  # phases and fault times (plant_parameters)
+    faulted = ps.ndim == 3  # one row per phase (plant_parameters)
     if lanes and faulted:
         raise ValueError("lanes: the lanes kernel takes runs without plant faults")
     N, m = x0s.shape
@@ -133,10 +133,14 @@ def run_batch(
 
 
 def plant_parameters(kernels: CompiledModel, plant: FaultedPlant) -> np.ndarray:
-    """The run's plant vector p: the kernel parameters of each phase of ``plant``, then its
-    fault times (the layout the kernels' ``plant_at`` reads)."""
+    """The run's plant parameters as the kernels' ``field`` reads them: the kernel parameters
+    of the vehicle, or with plant faults one row per phase, its kernel parameters then the time
+    it holds from (the first phase's: t = -inf)."""
     phases = [kernels.parameters(m.airframe) for m in plant.models]
-    return np.concatenate([*phases, np.asarray(plant.times, dtype=np.float64)])
+    if len(phases) == 1:
+        return phases[0]
+    starts = np.concatenate([[-math.inf], np.asarray(plant.times, dtype=np.float64)])
+    return np.column_stack([np.stack(phases), starts])
 
 
 def integrate_runs(runs: Runs) -> tuple[dict[str, np.ndarray], list[LoweredController]]:
@@ -195,7 +199,8 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
 
 def warm_up(plant: QuaternionModel) -> CompiledModel:
     """Compile (or load from the disk cache) the kernels ``plant`` runs with, every controller
-    kind and method included (one machine-code function serves them all); returns them."""
+    kind and method included (one machine-code function serves them all); returns them. Runs
+    with plant faults compile their variant when first used (the template's ``field``)."""
     kernels = compile_model(plant)
     lowered = kernels.lower(None)
     n = plant.n_inputs

@@ -91,21 +91,17 @@ def control(kind: int, t: float, x: np.ndarray, cp: np.ndarray, u: np.ndarray, w
             u[i] = ws[2][i]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
-def plant_at(t: float, p: np.ndarray) -> np.ndarray:
-    """The plant's kernel parameters at time t. p is those of the vehicle (N_PARAMETERS), or
-    for a run with plant faults those of each phase, p_0 ... p_K, then the fault times t_1 < ...
-    < t_K (length (K + 1) N_PARAMETERS + K); phase k holds from t_k on
-    (:class:`trirotor.model.faults.FaultedPlant`)."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def phase_at(t: float, p: np.ndarray) -> int:
+    """The row of a faulted run's p in force at time t. That p has one row per phase (K + 1,
+    N_PARAMETERS + 1): phase k's parameters, then the time t_k it holds from (t_1 < ... < t_K;
+    row 0's is not read) (:class:`trirotor.model.faults.FaultedPlant`)."""
     size = N_PARAMETERS  # noqa: F821  (generated)
-    if p.shape[0] == size:  # no faults
-        return p
-    phases = (p.shape[0] + 1) // (size + 1)
     k = 0
-    for j in range(phases - 1):
-        if t >= p[phases * size + j]:
-            k = j + 1
-    return p[k * size : (k + 1) * size]
+    for j in range(1, p.shape[0]):
+        if t >= p[j, size]:
+            k = j
+    return k
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -120,10 +116,16 @@ def field(
     out: np.ndarray,
 ) -> None:
     """out = F(x, u(t, x); p at t), the closed-loop vector field; at zero torque (NONE) u is
-    left as it is, zeros."""
+    left as it is, zeros. p is the vehicle's kernel parameters (N_PARAMETERS,), or a faulted
+    run's phases (:func:`phase_at`): each layout is its own compile, and numba prunes the
+    branch of the other (``p.ndim`` is a constant there), so a fault-free run pays nothing for
+    faults."""
     if kind != NONE:
         control(kind, t, x, cp, u, ws)
-    rhs(x, u, plant_at(t, p), out)  # noqa: F821  (generated, see module doc)
+    if p.ndim == 1:
+        rhs(x, u, p, out)  # noqa: F821  (generated, see module doc)
+    else:
+        rhs(x, u, p[phase_at(t, p), :N_PARAMETERS], out)  # noqa: F821
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
