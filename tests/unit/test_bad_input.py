@@ -327,6 +327,27 @@ def test_cost_is_estimated_before_the_run(options, t_span, kind, match):
             prepare(QM, HOVER, t_span, 11, options)
 
 
+class _ShownError(Exception):
+    """Raised by the test's warnings.showwarning: where the warning points."""
+
+
+@pytest.mark.parametrize("entry", ["simulate", "simulate_ensemble"])
+def test_the_long_run_warning_names_the_callers_line(entry):
+    """The warning points at the user's call (this file), whatever depth it is raised at; it is
+    raised before the run starts, so showwarning stops the call there."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        raise _ShownError(filename)
+
+    args = {"simulate": (QM, None, HOVER), "simulate_ensemble": ([QM], [None], [HOVER])}[entry]
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = show
+        with pytest.raises(_ShownError) as shown:
+            {"simulate": simulate, "simulate_ensemble": simulate_ensemble}[entry](*args, (0.0, 1e6))
+    assert shown.value.args[0] == __file__
+
+
 def test_default_options_are_valid():
     SimulationOptions()
     with warnings.catch_warnings():

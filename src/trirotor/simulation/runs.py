@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 import jax
@@ -208,6 +210,16 @@ def _save_times(saveat: Any, t0: float, t1: float) -> np.ndarray:
     return ts
 
 
+def _user_stacklevel() -> int:
+    """The ``stacklevel`` of a warning raised here that names the first caller outside the
+    package (simulate, simulate_ensemble and a sweep's chunk reach this at different depths)."""
+    package = str(Path(__file__).parents[1])
+    frame, level = sys._getframe(1), 1
+    while frame is not None and frame.f_code.co_filename.startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def _check_cost(opts: SimulationOptions, t0: float, t1: float) -> None:
     """Refuse a fixed-step run longer than its step limit; warn before a long one starts."""
     if opts.dt is not None:
@@ -223,7 +235,7 @@ def _check_cost(opts: SimulationOptions, t0: float, t1: float) -> None:
                 f"(about {steps * 2e-6:.3g} s on the numba backend, "
                 f"{steps * 2e-5:.3g} s on jax)",
                 LongRunWarning,
-                stacklevel=4,
+                stacklevel=_user_stacklevel(),
             )
     elif t1 - t0 > LONG_RUN_SECONDS:
         warnings.warn(
@@ -231,7 +243,7 @@ def _check_cost(opts: SimulationOptions, t0: float, t1: float) -> None:
             f"1e-3 to 1e-2 s per step that is 1e5 to 1e6 steps per 1000 s (max_steps = "
             f"{opts.max_steps}; the run ends with status max_steps if it needs more)",
             LongRunWarning,
-            stacklevel=4,
+            stacklevel=_user_stacklevel(),
         )
 
 
