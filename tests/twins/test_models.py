@@ -90,6 +90,32 @@ def test_symbolic_twin_with_general_inertia_and_other_layouts(rng):
             assert np.linalg.norm(actual - expected) / np.linalg.norm(expected) < 1e-10
 
 
+@pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
+def test_closed_forms_balance_the_lagrangian_equations(reaction, rotor_drag):
+    """The spinning hover of the closed forms (derived from the Newton-Euler program) zeroes
+    every Lagrange equation (Eq. 10-14) of the symmetric trirotor, symbolically."""
+    from trirotor.analysis import closed_forms as cf
+
+    form = cf.trirotor_closed_form(reaction, rotor_drag)
+    lagrange = derive_euler_model(reaction=reaction, rotor_drag=rotor_drag)
+    names = {s.name: s for s in (*lagrange.parameters, *lagrange.layout_symbols)}
+    sub = {names["m"]: cf.m, names["g"]: cf.g, names["l"]: cf.l}
+    for axes in ("xx", "yy", "zz"):
+        sub |= {names[f"J_r_{axes}"]: cf.j, names[f"D_r_{axes}"]: cf.d_r}
+    for axes in ("xy", "xz", "yz"):
+        sub |= {names[f"J_r_{axes}"]: 0, names[f"D_r_{axes}"]: 0}
+    for i in (1, 2, 3):
+        sub |= {names[f"k_{i}"]: cf.k, names[f"J_p{i}"]: cf.J_p, names[f"D_p{i}"]: cf.D_p}
+    q, v = lagrange.coordinates, lagrange.velocities
+    state = dict(zip(q[:6], (0, 0, 0, *cf.UPRIGHT, 0), strict=True))
+    state |= dict.fromkeys(v[:5], 0) | {v[5]: form.yaw_rate}
+    state |= dict.fromkeys(v[6:], form.rotor_speed) | dict.fromkeys(lagrange.inputs, form.torque)
+    residuals = [sp.simplify(e.subs(sub).subs(state)) for e in lagrange.forcing]
+    assert residuals == [0] * len(residuals)  # q_ddot = 0 (M is invertible)
+    wrong = lagrange.forcing.subs(sub).subs(state | {v[5]: 1.1 * form.yaw_rate})
+    assert any(sp.simplify(e) != 0 for e in wrong)  # a yaw rate 10 % off does not
+
+
 def test_euler_and_quaternion_trajectories_agree():
     """2 s under random torques, away from cos(theta) = 0: the two state forms give one motion."""
     af = preset("paper")

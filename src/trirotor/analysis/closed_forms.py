@@ -2,11 +2,12 @@
 
 The symmetric trirotor has the paper's layout (Eq. 2), J_r = j I, D_r = d_r I and identical
 rotors. By its cyclic symmetry the upright attitude (phi = pi/4, theta = -atan(1/sqrt(2)): the body
-diagonal vertical) with equal rotor speeds is a candidate; substituting it into the Lagrangian
-equations of :mod:`trirotor.model.symbolic` (not the numeric model) gives the rotor speed from the
-vertical force balance, the yaw rate from the moment balance and the torque from the rotor
-equation. Setting the yaw rate to zero gives the condition on k for a non-spinning equilibrium,
-the paper's Eq. 26.
+diagonal vertical) with equal rotor speeds is a candidate; substituting it into the symbolic
+Newton-Euler equations of :mod:`trirotor.model.newton_euler` (not the numeric model) gives the
+rotor speed from the vertical force balance, the yaw rate from the moment balance and the torque
+from the rotor equation. Setting the yaw rate to zero gives the condition on k for a non-spinning
+equilibrium, the paper's Eq. 26. The Lagrangian derivation (:mod:`trirotor.model.symbolic`) is an
+independent check of the same balance (tests/twins).
 """
 
 from __future__ import annotations
@@ -18,8 +19,11 @@ import numpy as np
 import sympy as sp
 
 from trirotor.model.airframe import Airframe
+from trirotor.model.algebra import sym as sym_xp
 from trirotor.model.dynamics import Reaction, RotorDrag
-from trirotor.model.symbolic import derive_euler_model, has_trirotor_layout
+from trirotor.model.newton_euler import symbolic_model
+from trirotor.model.rotation import rotation_matrix_from_euler
+from trirotor.model.symbolic import has_trirotor_layout, trirotor_layout
 
 __all__ = [
     "PaperComparison",
@@ -105,34 +109,61 @@ def symmetric_parameters(airframe: Airframe) -> dict[sp.Symbol, float]:
     }
 
 
+def _exact(expr: sp.Expr) -> sp.Expr:
+    """``expr`` with its floats (the model's 2.0, 0.5, ...) as the rationals they equal exactly."""
+    return expr.xreplace({f: sp.Rational(float(f)) for f in expr.atoms(sp.Float)})
+
+
+def _trirotor_values(reaction: Reaction, rotor_drag: RotorDrag) -> dict[sp.Symbol, sp.Expr]:
+    """The symmetric trirotor's parameters and its upright spinning state (Omega_i = Omega*,
+    omega_r = psi_dot* R^T e_z, torques tau*) for the symbols of the Newton-Euler model; R(e)
+    is given by its intermediates (the quaternion itself then enters nothing used here)."""
+    model = symbolic_model(3, reaction, rotor_drag)
+    p = {s.name.removeprefix("p_"): s for s in model.parameters}
+    values: dict[sp.Symbol, sp.Expr] = {p["m"]: m, p["inv_m"]: 1 / m, p["g"]: g}
+    for name, value in (("J", j), ("Jinv", 1 / j), ("Dr", d_r)):
+        for axes in ("xx", "yy", "zz"):
+            values[p[f"{name}_{axes}"]] = value
+        for axes in ("xy", "xz", "yz"):
+            values[p[f"{name}_{axes}"]] = sp.Integer(0)
+    positions, axes_ = trirotor_layout(l)
+    for i in range(3):
+        r, a = sp.Matrix(positions[i]), sp.Matrix(axes_[i])
+        fields = {"r": r, "a": a, "m": r.cross(a)}
+        for prefix, vector in fields.items():
+            for c, value in zip("xyz", vector, strict=True):
+                values[p[f"{prefix}{c}_{i + 1}"]] = value
+        rotor = {"kh": k, "Jp": J_p, "inv_Jp": 1 / J_p, "Dp": D_p}  # right-handed: kh = k
+        values.update({p[f"{name}_{i + 1}"]: value for name, value in rotor.items()})
+    R = sp.Matrix(rotation_matrix_from_euler(np.array([*UPRIGHT, 0], dtype=object), sym_xp))
+    values.update(dict(zip(model.rotation, R, strict=True)))  # R(e) at the upright attitude
+    vertical = R.T * sp.Matrix([0, 0, 1])  # body components of e_z: (1, 1, 1) / sqrt(3)
+    x = model.state
+    values.update(dict(zip(x[:6], [sp.Integer(0)] * 6, strict=True)))
+    values.update(dict(zip(x[10:13], psi_dot * vertical, strict=True)))
+    values.update(dict.fromkeys(x[13:], Omega))
+    values.update(dict.fromkeys(model.inputs, tau))
+    return values
+
+
 @functools.cache
 def trirotor_closed_form(
     reaction: Reaction = "physical", rotor_drag: RotorDrag = "absolute"
 ) -> TrirotorClosedForm:
-    """Derive the closed forms from the Lagrangian model in the given conventions."""
-    lagrange = derive_euler_model(reaction=reaction, rotor_drag=rotor_drag)
-    names = {s.name: s for s in (*lagrange.parameters, *lagrange.layout_symbols)}
-    sub = {names["m"]: m, names["g"]: g, names["l"]: l}
-    for axes in ("xx", "yy", "zz"):
-        sub[names[f"J_r_{axes}"]] = j
-        sub[names[f"D_r_{axes}"]] = d_r
-    for axes in ("xy", "xz", "yz"):
-        sub[names[f"J_r_{axes}"]] = 0
-        sub[names[f"D_r_{axes}"]] = 0
-    for i in (1, 2, 3):
-        sub[names[f"k_{i}"]] = k
-        sub[names[f"J_p{i}"]] = J_p
-        sub[names[f"D_p{i}"]] = D_p
-    q, v = lagrange.coordinates, lagrange.velocities
-    state = dict(zip(q[:6], (0, 0, 0, *UPRIGHT, 0), strict=True))
-    state.update(dict.fromkeys(v[:5], 0))
-    state[v[5]] = psi_dot
-    state.update(dict.fromkeys(v[6:], Omega))
-    state.update(dict.fromkeys(lagrange.inputs, tau))
-    # q_ddot = 0 <=> forcing = 0 (M is invertible); rotor speeds positive (thrust up)
-    equations = [
-        sp.simplify(e.subs(sub).subs(state).subs(sp.Abs(Omega), Omega)) for e in lagrange.forcing
+    """Derive the closed forms from the Newton-Euler model in the given conventions."""
+    model = symbolic_model(3, reaction, rotor_drag)
+    values = _trirotor_values(reaction, rotor_drag)
+    for s, e in model.drift.assignments:  # the drift's intermediates at the hover, in order
+        if s not in values:
+            values[s] = sp.simplify(_exact(e).xreplace(values))
+    x_dot = [
+        sp.expand(_exact(f).xreplace(values))
+        + sum(_exact(g[i]).xreplace(values) for g in model.input_columns) * tau
+        for i, f in enumerate(model.drift.outputs)
     ]
+    # xi_ddot = 0, omega_dot = 0, Omega_dot = 0; rotor speeds positive (thrust up)
+    balance = x_dot[3:6] + x_dot[10:13] + x_dot[13:16]
+    equations = [sp.simplify(e.subs(sp.Abs(Omega), Omega)) for e in balance]
     equations = [e for e in equations if e != 0]
     vertical = next(e for e in equations if e.has(g))
     rotor_speed = next(s for s in sp.solve(vertical, Omega) if s.is_positive)

@@ -28,7 +28,7 @@ import sympy as sp
 from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 
-__all__ = ["LagrangianModel", "derive_euler_model", "has_trirotor_layout"]
+__all__ = ["LagrangianModel", "derive_euler_model", "has_trirotor_layout", "trirotor_layout"]
 
 
 def _rotation(axis: int, angle: sp.Expr) -> sp.Matrix:
@@ -151,14 +151,14 @@ def has_trirotor_layout(airframe: Airframe) -> bool:
     if airframe.n_rotors != 3 or any(r.handedness != 1 for r in airframe.rotors):
         return False
     l = float(airframe.rotors[0].position[0])
-    positions, axes = _trirotor_layout(l)
+    positions, axes = trirotor_layout(l)
     return bool(
         np.allclose(np.asarray(airframe.positions), positions, rtol=0.0, atol=1e-12)
         and np.allclose(np.asarray(airframe.axes), axes, rtol=0.0, atol=1e-12)
     )
 
 
-def _trirotor_layout(l: sp.Expr) -> tuple[list[list[sp.Expr]], list[list[int]]]:
+def trirotor_layout(l: sp.Expr) -> tuple[list[list[sp.Expr]], list[list[int]]]:
     """Paper Eq. 2: rotor 1 along y at l e_x, rotor 2 along z at l e_y, rotor 3 along x at l e_z."""
     return [[l, 0, 0], [0, l, 0], [0, 0, l]], [[0, 1, 0], [0, 0, 1], [1, 0, 0]]
 
@@ -196,7 +196,7 @@ def _derive(
 ) -> LagrangianModel:
     if layout is None:
         l = sp.Symbol("l", positive=True)
-        positions, axes = _trirotor_layout(l)
+        positions, axes = trirotor_layout(l)
         handedness: Sequence[int] = (1, 1, 1)
         layout_symbols: tuple[sp.Symbol, ...] = (l,)
     else:
