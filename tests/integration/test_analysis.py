@@ -21,6 +21,7 @@ from trirotor.analysis.closed_forms import compare_with_paper, trirotor_closed_f
 from trirotor.analysis.controllability import (
     controllability,
     euler_linearization,
+    kalman_matrix,
     scaled,
     yaw_free_linearization,
 )
@@ -151,6 +152,7 @@ def test_eq_30_yaw_free_rank_14(reaction, rotor_drag, relative_equilibria):
     assert report.kalman_rank == 14 and report.pbh_rank == 14 and report.controllable
     A, B = scaled(lin)
     assert np.linalg.matrix_rank(control.ctrb(A, B)) == 14  # python-control's Kalman matrix
+    np.testing.assert_array_equal(kalman_matrix(A, B), control.ctrb(A, B))
     sys = lin.state_space()
     assert (
         sys.nstates == 14 and sys.state_labels[10] == "psi_dot" and sys.input_labels[0] == "tau_1"

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -23,11 +23,15 @@ from trirotor.analysis.scales import euler_scales
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.reduced import YawReducedModel
 
+if TYPE_CHECKING:
+    import control
+
 __all__ = [
     "ControllabilityReport",
     "Linearization",
     "controllability",
     "euler_linearization",
+    "kalman_matrix",
     "linearize",
     "scaled",
     "yaw_free_linearization",
@@ -49,6 +53,8 @@ class Linearization:
 
     def state_space(self) -> control.StateSpace:
         """The linearization as a python-control StateSpace (outputs: the full state)."""
+        import control  # python-control and its matplotlib/scipy.signal imports: only here
+
         n = self.A.shape[0]
         return control.ss(
             self.A,
@@ -147,13 +153,23 @@ def scaled(lin: Linearization) -> tuple[np.ndarray, np.ndarray]:
     return A / np.linalg.norm(A, 2), B / np.linalg.norm(B, 2)
 
 
+def kalman_matrix(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """[B, A B, ..., A^(n-1) B], built column block by block as python-control's ``ctrb``."""
+    n, m = B.shape
+    C = np.zeros((n, n * m))
+    C[:, :m] = B
+    for i in range(1, n):
+        C[:, i * m : (i + 1) * m] = A @ C[:, (i - 1) * m : i * m]
+    return C
+
+
 def controllability(
     lin: Linearization, *, kalman_rtol: float = 1e-10, pbh_rtol: float = 1e-9
 ) -> ControllabilityReport:
     """Controllability of a linearization, decided in scaled variables (see module doc)."""
     A, B = scaled(lin)
     n = A.shape[0]
-    s = np.linalg.svd(control.ctrb(A, B), compute_uv=False)
+    s = np.linalg.svd(kalman_matrix(A, B), compute_uv=False)
     k_tol = kalman_rtol * float(s[0])
     eigenvalues = np.linalg.eigvals(A)
     norm = np.linalg.norm(np.hstack([A, B]), 2)
