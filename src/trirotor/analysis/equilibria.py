@@ -14,7 +14,7 @@ seeds; whether a solution exists is decided by the residual, which is always rep
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import equinox as eqx
 import jax
@@ -45,11 +45,10 @@ RESIDUAL_TOL = 1e-9
 """Scaled residual below which a solution counts as an (relative) equilibrium."""
 
 
-def vertical_in_body(phi: Array | float, theta: Array | float) -> jax.Array:
-    """Body components of the inertial vertical, R^T e_z = (-s_th, c_th s_phi, c_phi c_th)."""
-    return jnp.array(
-        [-jnp.sin(theta), jnp.cos(theta) * jnp.sin(phi), jnp.cos(phi) * jnp.cos(theta)]
-    )
+def vertical_in_body(phi: Array | float, theta: Array | float, xp: Any = jnp) -> jax.Array:
+    """Body components of the inertial vertical, R^T e_z = (-s_th, c_th s_phi, c_phi c_th)
+    (``xp``: the array namespace, ``jax.numpy`` or ``numpy``)."""
+    return xp.array([-xp.sin(theta), xp.cos(theta) * xp.sin(phi), xp.cos(phi) * xp.cos(theta)])
 
 
 @dataclass(frozen=True)
@@ -107,8 +106,10 @@ def euler_model_at(model: EulerModel | QuaternionModel, eq: Equilibrium) -> Eule
 
 
 class _Problem(eqx.Module):
+    """The equations in the unknowns z = (phi, theta, psi_dot / rate_scale, Omega / rotor_scale);
+    a true equilibrium is the point with z[2] = 0, so both searches share one compiled call."""
+
     model: QuaternionModel
-    spinning: bool = eqx.field(static=True)
     rotor_scale: Array
     rate_scale: Array
 
@@ -116,10 +117,9 @@ class _Problem(eqx.Module):
         """(quaternion state, torques) of the unknowns z."""
         n = self.model.n_inputs
         phi, theta = z[0], z[1]
-        rate = z[2] * self.rate_scale if self.spinning else 0.0
         Omega = z[-n:] * self.rotor_scale
         e = quaternion_from_euler(jnp.array([phi, theta, 0.0]))
-        omega = rate * vertical_in_body(phi, theta)
+        omega = z[2] * self.rate_scale * vertical_in_body(phi, theta)
         x = jnp.concatenate([jnp.zeros(6), e, omega, Omega])
         f, g = self.model.affine(x)
         u = jnp.linalg.solve(g[13:], -f[13:])
@@ -137,13 +137,40 @@ class _Problem(eqx.Module):
 
 
 @eqx.filter_jit
-def _residual(problem: _Problem, z: Array) -> Array:
-    return problem.residual(z)
+def _evaluate(problem: _Problem, z: Array) -> tuple[Array, ...]:
+    """(residual, its Jacobian, quaternion state, torques, Euler state) at z: one compiled call
+    per model structure, for every seed of both searches and for the reported point."""
+    residual = problem.residual(z)
+    x, u = problem.point(z)
+    return residual, jax.jacfwd(problem.residual)(z), x, u, euler_state_from_quaternion_state(x)
 
 
-@eqx.filter_jit
-def _jacobian(problem: _Problem, z: Array) -> Array:
-    return jax.jacfwd(problem.residual)(z)
+class _Equations:
+    """The equations of one search as numpy functions of its unknowns (without the yaw rate for
+    a true equilibrium); the last evaluation is kept, as least squares asks for the Jacobian at
+    the point whose residual it just computed."""
+
+    def __init__(self, problem: _Problem, spinning: bool):
+        self.problem, self.spinning = problem, spinning
+        self._last: tuple[bytes, tuple[np.ndarray, ...]] | None = None
+
+    def full(self, z: np.ndarray) -> np.ndarray:
+        """The shared unknowns (yaw rate 0 inserted for a true equilibrium)."""
+        return np.asarray(z, dtype=float) if self.spinning else np.insert(z, 2, 0.0)
+
+    def evaluate(self, z: np.ndarray) -> tuple[np.ndarray, ...]:
+        key = np.asarray(z, dtype=float).tobytes()
+        if self._last is None or self._last[0] != key:
+            values = _evaluate(self.problem, jnp.asarray(self.full(z)))
+            self._last = (key, tuple(np.asarray(v) for v in values))
+        return self._last[1]
+
+    def residual(self, z: np.ndarray) -> np.ndarray:
+        return self.evaluate(z)[0]
+
+    def jacobian(self, z: np.ndarray) -> np.ndarray:
+        J = self.evaluate(z)[1]
+        return J if self.spinning else np.delete(J, 2, axis=1)
 
 
 def _seeds(af: Airframe, reaction: Reaction, spinning: bool, n_random: int, seed: int):
@@ -198,7 +225,8 @@ def _solve(
     airframe, reaction, rotor_drag = model.airframe, model.reaction, model.rotor_drag
     seeds, Omega_h, rate_scale, b0 = _seeds(airframe, reaction, spinning, n_random, seed)
     n_primary = len(seeds) // (n_random + 1)
-    problem = unnamed(_Problem(model, spinning, jnp.asarray(Omega_h), jnp.asarray(rate_scale)))
+    problem = unnamed(_Problem(model, jnp.asarray(Omega_h), jnp.asarray(rate_scale)))
+    equations = _Equations(problem, spinning)
     candidates = []
     for z0 in seeds:
         # Seeds come upright first: once one of those converges, the random tilts are not needed.
@@ -211,9 +239,9 @@ def _solve(
         method = "lm" if len(z0) <= 6 else "trf"
         try:
             sol = scipy.optimize.least_squares(
-                lambda z: np.asarray(_residual(problem, jnp.asarray(z))),
+                equations.residual,
                 z0,
-                jac=lambda z: np.asarray(_jacobian(problem, jnp.asarray(z))),
+                jac=equations.jacobian,
                 method=method,
                 xtol=1e-15,
                 ftol=1e-15,
@@ -229,7 +257,7 @@ def _solve(
         raise RuntimeError("equilibrium search: every seed produced non-finite residuals")
 
     def uprightness(z: np.ndarray) -> float:
-        return float(np.asarray(vertical_in_body(z[0], z[1])) @ b0)
+        return float(vertical_in_body(z[0], z[1], np) @ b0)
 
     found = [c for c in candidates if c[0] < tolerance]
     if found:
@@ -238,11 +266,9 @@ def _solve(
         )
     else:
         r, z = min(candidates, key=lambda c: c[0])
-    x, u = problem.point(jnp.asarray(z))
-    x = np.asarray(x)
+    _, _, x, u, xe = equations.evaluate(z)
     kind = "relative equilibrium" if spinning else "equilibrium"
     yaw_rate = float(z[2] * rate_scale) if spinning else 0.0
-    xe = np.asarray(euler_state_from_quaternion_state(jnp.asarray(x)))
     reason = None if found else no_equilibrium_reason(model, spinning)
     search = (
         f"the smallest scaled residual over {len(candidates)} seeds is {r:.3e} (>= {tolerance:.0e})"

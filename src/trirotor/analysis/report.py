@@ -20,10 +20,16 @@ from trirotor.analysis.equilibria import (
     find_relative_equilibrium,
 )
 from trirotor.analysis.stabilizability import StabilizabilityVerdict, stabilizability
-from trirotor.analysis.zero_dynamics import ZeroDynamics, position_decoupling, zero_dynamics
+from trirotor.analysis.zero_dynamics import (
+    ZeroDynamics,
+    position_decoupling,
+    position_relative_degree,
+    zero_dynamics,
+)
 from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.dynamics import EulerModel, QuaternionModel
+from trirotor.model.reduced import YawReducedModel
 
 __all__ = ["AnalysisReport", "analyze"]
 
@@ -148,23 +154,24 @@ def analyze(model: EulerModel | QuaternionModel) -> AnalysisReport:
     ctrb = controllability(yaw_free_linearization(model, rel)) if rel.exists else None
     degrees = alpha_rank = zd = None
     singular_set = "not computed (no relative equilibrium)"
-    if rel.exists:
-        x = jnp.asarray(rel.euler_state)
-        dec = position_decoupling(model, x)
-        degrees = dec.degrees
-        alpha = np.asarray(dec.alpha(0.0, x))
-        alpha_rank = int(np.linalg.matrix_rank(alpha))
+    if rel.exists:  # the output structure on the yaw-free model, where the zero dynamics live
+        reduced = YawReducedModel(model)
+        x = jnp.asarray(rel.reduced_state)
+        degrees = position_relative_degree(reduced, x)
         if degrees == (3, 3, 3) and airframe.n_rotors == 3:
             singular_set = (
                 "alpha = R A diag(2 k_i |Omega_i|) J_Omega / m with J_Omega invertible: "
                 "singular exactly where some rotor speed Omega_i = 0"
             )
-            zd = zero_dynamics(model, rel)
+            zd = zero_dynamics(model, rel, degrees=degrees)
+            alpha = zd.alpha  # computed with the zero dynamics' Jacobian
         else:
             singular_set = (
                 f"relative degree {degrees} with {airframe.n_rotors} inputs: the position output "
                 "is not a square decoupled output here; zero dynamics not computed"
             )
+            alpha = np.asarray(position_decoupling(reduced, x, degrees).alpha(0.0, x))
+        alpha_rank = int(np.linalg.matrix_rank(alpha))
     try:
         form = closed_forms.trirotor_closed_form(reaction, rotor_drag).evaluate(airframe)
         comparison = closed_forms.compare_with_paper(reaction, rotor_drag)

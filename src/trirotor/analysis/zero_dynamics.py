@@ -37,6 +37,7 @@ __all__ = [
     "ZeroDynamicsMap",
     "alpha_singular_rotors",
     "position_decoupling",
+    "position_relative_degree",
     "zero_dynamics",
     "zero_dynamics_jacobian",
     "zero_dynamics_map",
@@ -48,9 +49,19 @@ def _position(t: jax.Array, x: jax.Array) -> jax.Array:
     return x[0:3]  # e = Rz(psi)^T (xi - xi_ref) in the yaw-free model; xi - xi_ref in Euler form
 
 
-def position_decoupling(model: EulerModel | YawReducedModel, x: jax.Array) -> Decoupling:
-    """Relative degree and decoupling of the position output at x (Euler or yaw-free model)."""
-    degrees = relative_degree(_position, model.f, model.g, 0.0, x)
+def position_relative_degree(
+    model: EulerModel | YawReducedModel, x: jax.Array
+) -> tuple[int, ...]:
+    """Relative degree of the position output at x (Euler or yaw-free model; the same for both,
+    as e = Rz(psi)^T (xi - xi_ref) and its first derivatives do not see the inputs)."""
+    return relative_degree(_position, model.f, model.g, 0.0, x)
+
+
+def position_decoupling(
+    model: EulerModel | YawReducedModel, x: jax.Array, degrees: tuple[int, ...] | None = None
+) -> Decoupling:
+    """Relative degree (unless given) and decoupling of the position output at x."""
+    degrees = position_relative_degree(model, x) if degrees is None else degrees
     return decoupling(_position, model.f, model.g, degrees)
 
 
@@ -73,6 +84,8 @@ class ZeroDynamics:
     """n_states - sum(r) of the full Euler model (6 for the trirotor)."""
     eigenvalues: np.ndarray
     """The dimension - 1 eigenvalues on the yaw-free model, plus the structural 0 of psi."""
+    alpha: np.ndarray
+    """The decoupling matrix at the point (yaw-free model; the Euler model's at psi = 0)."""
     alpha_singular_values: np.ndarray
     invariance_defect: float
     """|A_cl N - N A_zd| / |A_cl|: how exactly T Z* is invariant (a self-check, ~1e-12)."""
@@ -132,12 +145,18 @@ def state_scales(x: jax.Array) -> jax.Array:
     return jnp.maximum(jnp.abs(x), 1.0)
 
 
-def zero_dynamics(model: EulerModel | QuaternionModel, eq: Equilibrium) -> ZeroDynamics:
-    """Zero dynamics of ``model``'s position output at a spinning (or true) equilibrium."""
+def zero_dynamics(
+    model: EulerModel | QuaternionModel,
+    eq: Equilibrium,
+    *,
+    degrees: tuple[int, ...] | None = None,
+) -> ZeroDynamics:
+    """Zero dynamics of ``model``'s position output at a spinning (or true) equilibrium;
+    ``degrees``: its relative degree there (:func:`position_relative_degree`) if already known."""
     euler = euler_model_at(model, eq)
     reduced = YawReducedModel(euler)
     x = jnp.asarray(eq.reduced_state)
-    degrees = relative_degree(_position, reduced.f, reduced.g, 0.0, x)
+    degrees = position_relative_degree(reduced, x) if degrees is None else degrees
     A_zd, alpha, A_cl, N = eqx.filter_jit(zero_dynamics_jacobian)(unnamed(reduced), x, degrees)
     s = state_scales(x)  # the defect in the scaled states, where N is orthonormal
     A_s, N_s = A_cl * s[None, :] / s[:, None], N / s[:, None]
@@ -148,6 +167,7 @@ def zero_dynamics(model: EulerModel | QuaternionModel, eq: Equilibrium) -> ZeroD
         relative_degree=degrees,
         dimension=euler.n_states - sum(degrees),
         eigenvalues=np.concatenate([eigenvalues[:-1][order], [0.0]]),
+        alpha=np.asarray(alpha),
         alpha_singular_values=np.asarray(jnp.linalg.svd(alpha, compute_uv=False)),
         invariance_defect=defect,
     )
