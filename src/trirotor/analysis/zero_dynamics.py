@@ -25,6 +25,7 @@ from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.lie import (
     Decoupling,
     decoupling,
+    decoupling_terms,
     lie_derivative,
     lie_derivatives,
     relative_degree,
@@ -117,10 +118,14 @@ def zero_dynamics_jacobian(
     differentiating u* is, but without differentiating alpha (itself a Jacobian of L_f^(r-1) h):
     for the trirotor a 22 % smaller graph and about 1 s less XLA compile per model.
     """
-    dec = decoupling(_position, reduced.f, reduced.g, degrees)
     hs = lie_derivatives(_position, reduced.f, max(degrees) - 1)
-    alpha = dec.alpha(0.0, x)
-    u = jnp.linalg.solve(alpha, -dec.beta(0.0, x))
+    _, alpha, beta = decoupling_terms(_position, reduced.f, reduced.g, degrees, 0.0, x)
+    u = jnp.linalg.solve(alpha, -beta)
+
+    def chains(z: jax.Array) -> jax.Array:  # sigma (Eq. 32), as decoupling_terms orders it
+        return jnp.concatenate(
+            [jnp.stack([hs[k](0.0, z)[i] for k in range(r)]) for i, r in enumerate(degrees)]
+        )
 
     def phi(z: jax.Array) -> jax.Array:  # y^(r) = beta + alpha u at the fixed u (Eq. 35)
         along = {r: lie_derivative(hs[r - 1], lambda w: reduced.F(w, u)) for r in set(degrees)}
@@ -131,7 +136,7 @@ def zero_dynamics_jacobian(
     F_u = jax.jacfwd(lambda v: reduced.F(x, v))(u)
     A_cl = F_z - F_u @ jnp.linalg.solve(alpha, jax.jacfwd(phi)(x))
     s = state_scales(x)
-    dsigma = jax.jacfwd(lambda z: dec.chains(0.0, z))(x) * s[None, :]
+    dsigma = jax.jacfwd(chains)(x) * s[None, :]
     dsigma = dsigma / jnp.linalg.norm(dsigma, axis=1, keepdims=True)  # same null space
     r = sum(degrees)
     _, _, Vt = jnp.linalg.svd(dsigma)
