@@ -13,6 +13,7 @@ independent check of the same balance (tests/twins).
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,11 +147,20 @@ def _trirotor_values(reaction: Reaction, rotor_drag: RotorDrag) -> dict[sp.Symbo
     return values
 
 
-@functools.cache
+_DERIVING = threading.Lock()
+
+
 def trirotor_closed_form(
     reaction: Reaction = "physical", rotor_drag: RotorDrag = "absolute"
 ) -> TrirotorClosedForm:
-    """Derive the closed forms from the Newton-Euler model in the given conventions."""
+    """Derive the closed forms from the Newton-Euler model in the given conventions (once per
+    process; a caller in another thread waits for a derivation under way)."""
+    with _DERIVING:
+        return _derive(reaction, rotor_drag)
+
+
+@functools.cache
+def _derive(reaction: Reaction, rotor_drag: RotorDrag) -> TrirotorClosedForm:
     model = symbolic_model(3, reaction, rotor_drag)
     values = _trirotor_values(reaction, rotor_drag)
     for s, e in model.drift.assignments:  # the drift's intermediates at the hover, in order

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -145,9 +147,35 @@ class AnalysisReport:
 
 
 def analyze(model: EulerModel | QuaternionModel) -> AnalysisReport:
-    """Run every analysis of paper Sec. 3 on a model (its airframe, in its conventions)."""
+    """Run every analysis of paper Sec. 3 on a model (its airframe, in its conventions).
+
+    The sympy closed forms run in a second thread beside the JAX analyses, whose XLA
+    compilations release the interpreter: on two cores the derivation costs little wall time.
+    """
     airframe, reaction, rotor_drag = model.airframe, model.reaction, model.rotor_drag
-    model = model.euler()
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="trirotor-closed-forms") as pool:
+        closed = pool.submit(_closed_forms, airframe, reaction, rotor_drag)
+        report = _numeric_analyses(model.euler())
+        form, comparison = closed.result()
+    return dataclasses.replace(report, closed_form=form, paper_comparison=comparison)
+
+
+def _closed_forms(
+    airframe: Airframe, reaction: Reaction, rotor_drag: RotorDrag
+) -> tuple[dict[str, float] | None, list[closed_forms.PaperComparison] | None]:
+    """The closed forms' numbers and the comparison with the paper, or None for an airframe
+    that is not a symmetric trirotor (or has no finite closed form)."""
+    try:
+        closed_forms.symmetric_parameters(airframe)  # before deriving anything
+        form = closed_forms.trirotor_closed_form(reaction, rotor_drag).evaluate(airframe)
+    except ValueError:
+        return None, None
+    return form, closed_forms.compare_with_paper(reaction, rotor_drag)
+
+
+def _numeric_analyses(model: EulerModel) -> AnalysisReport:
+    """Everything but the closed forms (left None)."""
+    airframe, reaction, rotor_drag = model.airframe, model.reaction, model.rotor_drag
     eq = find_equilibrium(model)
     rel = find_relative_equilibrium(model)
     verdict = stabilizability(model, equilibrium=eq)
@@ -172,11 +200,6 @@ def analyze(model: EulerModel | QuaternionModel) -> AnalysisReport:
             )
             alpha = np.asarray(position_decoupling(reduced, x, degrees).alpha(0.0, x))
         alpha_rank = int(np.linalg.matrix_rank(alpha))
-    try:
-        form = closed_forms.trirotor_closed_form(reaction, rotor_drag).evaluate(airframe)
-        comparison = closed_forms.compare_with_paper(reaction, rotor_drag)
-    except ValueError:  # not a symmetric trirotor
-        form = comparison = None
     return AnalysisReport(
         airframe=airframe,
         reaction=reaction,
@@ -189,6 +212,6 @@ def analyze(model: EulerModel | QuaternionModel) -> AnalysisReport:
         alpha_rank=alpha_rank,
         alpha_singular_set=singular_set,
         zero_dynamics=zd,
-        closed_form=form,
-        paper_comparison=comparison,
+        closed_form=None,
+        paper_comparison=None,
     )

@@ -50,9 +50,7 @@ def _position(t: jax.Array, x: jax.Array) -> jax.Array:
     return x[0:3]  # e = Rz(psi)^T (xi - xi_ref) in the yaw-free model; xi - xi_ref in Euler form
 
 
-def position_relative_degree(
-    model: EulerModel | YawReducedModel, x: jax.Array
-) -> tuple[int, ...]:
+def position_relative_degree(model: EulerModel | YawReducedModel, x: jax.Array) -> tuple[int, ...]:
     """Relative degree of the position output at x (Euler or yaw-free model; the same for both,
     as e = Rz(psi)^T (xi - xi_ref) and its first derivatives do not see the inputs)."""
     return relative_degree(_position, model.f, model.g, 0.0, x)
