@@ -12,6 +12,7 @@ d sigma) is the linearized zero dynamics. psi adds one structural zero eigenvalu
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import equinox as eqx
 import jax
@@ -143,9 +144,10 @@ def zero_dynamics_jacobian(
     return N_s.T @ A_s @ N_s, alpha, A_cl, N_s * s[:, None]
 
 
-def state_scales(x: jax.Array) -> jax.Array:
-    """Characteristic magnitudes of the states at the operating point: max(|x_i|, 1)."""
-    return jnp.maximum(jnp.abs(x), 1.0)
+def state_scales(x: jax.Array, xp: Any = jnp) -> jax.Array:
+    """Characteristic magnitudes of the states at the operating point: max(|x_i|, 1)
+    (``xp``: the array namespace, ``jax.numpy`` or ``numpy``)."""
+    return xp.maximum(xp.abs(x), 1.0)
 
 
 def zero_dynamics(
@@ -160,18 +162,19 @@ def zero_dynamics(
     reduced = YawReducedModel(euler)
     x = jnp.asarray(eq.reduced_state)
     degrees = position_relative_degree(reduced, x) if degrees is None else degrees
-    A_zd, alpha, A_cl, N = eqx.filter_jit(zero_dynamics_jacobian)(unnamed(reduced), x, degrees)
-    s = state_scales(x)  # the defect in the scaled states, where N is orthonormal
+    jacobians = eqx.filter_jit(zero_dynamics_jacobian)(unnamed(reduced), x, degrees)
+    A_zd, alpha, A_cl, N = (np.asarray(a) for a in jacobians)
+    s = state_scales(eq.reduced_state, np)  # the defect in the scaled states: N orthonormal
     A_s, N_s = A_cl * s[None, :] / s[:, None], N / s[:, None]
-    defect = float(jnp.linalg.norm(A_s @ N_s - N_s @ A_zd) / jnp.linalg.norm(A_s))
+    defect = float(np.linalg.norm(A_s @ N_s - N_s @ A_zd) / np.linalg.norm(A_s))
     eigenvalues = np.concatenate([np.asarray(jnp.linalg.eigvals(A_zd)), [0.0]])
     order = np.argsort(-eigenvalues[:-1].real)
     return ZeroDynamics(
         relative_degree=degrees,
         dimension=euler.n_states - sum(degrees),
         eigenvalues=np.concatenate([eigenvalues[:-1][order], [0.0]]),
-        alpha=np.asarray(alpha),
-        alpha_singular_values=np.asarray(jnp.linalg.svd(alpha, compute_uv=False)),
+        alpha=alpha,
+        alpha_singular_values=np.linalg.svd(alpha, compute_uv=False),
         invariance_defect=defect,
     )
 
