@@ -28,6 +28,7 @@ from trirotor.model.dynamics import (
     EulerModel,
     QuaternionModel,
     euler_state_from_quaternion_state,
+    traced_affine,
 )
 from trirotor.model.rotation import quaternion_from_euler
 
@@ -121,7 +122,7 @@ class _Problem(eqx.Module):
         e = quaternion_from_euler(jnp.array([phi, theta, 0.0]))
         omega = z[2] * self.rate_scale * vertical_in_body(phi, theta)
         x = jnp.concatenate([jnp.zeros(6), e, omega, Omega])
-        f, g = self.model.affine(x)
+        f, g = traced_affine(self.model, x)  # the trace that F(x, u) below reuses
         u = jnp.linalg.solve(g[13:], -f[13:])
         return x, u
 
