@@ -5,12 +5,11 @@ from __future__ import annotations
 import dataclasses
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.analysis import closed_forms
 from trirotor.analysis.controllability import (
     ControllabilityReport,
     controllability,
@@ -32,6 +31,9 @@ from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.reduced import YawReducedModel
+
+if TYPE_CHECKING:
+    from trirotor.analysis import closed_forms
 
 __all__ = ["AnalysisReport", "analyze"]
 
@@ -165,6 +167,8 @@ def _closed_forms(
 ) -> tuple[dict[str, float] | None, list[closed_forms.PaperComparison] | None]:
     """The closed forms' numbers and the comparison with the paper, or None for an airframe
     that is not a symmetric trirotor (or has no finite closed form)."""
+    from trirotor.analysis import closed_forms  # sympy's import, too, beside the JAX work
+
     try:
         closed_forms.symmetric_parameters(airframe)  # before deriving anything
         form = closed_forms.trirotor_closed_form(reaction, rotor_drag).evaluate(airframe)

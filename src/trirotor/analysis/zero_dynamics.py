@@ -18,7 +18,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import sympy as sp
 
 from trirotor.analysis.equilibria import Equilibrium, euler_model_at
 from trirotor.model.airframe import Airframe, unnamed
@@ -227,6 +226,8 @@ def zero_dynamics_map(
     The spinning hover at each grid point comes from the sympy closed forms
     (:mod:`trirotor.analysis.closed_forms`), which is what makes the sweep vectorizable.
     """
+    import sympy as sp  # here only: analyze imports it beside its JAX work (report.py)
+
     from trirotor.analysis import closed_forms as cf
 
     for name, _ in (x, y):
