@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.analysis import closed_forms
 from trirotor.analysis.controllability import (
     ControllabilityReport,
     controllability,
@@ -20,10 +21,19 @@ from trirotor.analysis.equilibria import (
     find_relative_equilibrium,
 )
 from trirotor.analysis.stabilizability import StabilizabilityVerdict, stabilizability
-from trirotor.analysis.zero_dynamics import ZeroDynamics, position_decoupling, zero_dynamics
+from trirotor.analysis.zero_dynamics import (
+    ZeroDynamics,
+    position_decoupling,
+    position_relative_degree,
+    zero_dynamics,
+)
 from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.dynamics import EulerModel, QuaternionModel
+from trirotor.model.reduced import YawReducedModel
+
+if TYPE_CHECKING:
+    from trirotor.analysis import closed_forms
 
 __all__ = ["AnalysisReport", "analyze"]
 
@@ -139,37 +149,61 @@ class AnalysisReport:
 
 
 def analyze(model: EulerModel | QuaternionModel) -> AnalysisReport:
-    """Run every analysis of paper Sec. 3 on a model (its airframe, in its conventions)."""
+    """Run every analysis of paper Sec. 3 on a model (its airframe, in its conventions).
+
+    The sympy closed forms run in a second thread beside the JAX analyses, whose XLA
+    compilations release the interpreter: on two cores the derivation costs little wall time.
+    """
     airframe, reaction, rotor_drag = model.airframe, model.reaction, model.rotor_drag
-    model = model.euler()
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="trirotor-closed-forms") as pool:
+        closed = pool.submit(_closed_forms, airframe, reaction, rotor_drag)
+        report = _numeric_analyses(model.euler())
+        form, comparison = closed.result()
+    return dataclasses.replace(report, closed_form=form, paper_comparison=comparison)
+
+
+def _closed_forms(
+    airframe: Airframe, reaction: Reaction, rotor_drag: RotorDrag
+) -> tuple[dict[str, float] | None, list[closed_forms.PaperComparison] | None]:
+    """The closed forms' numbers and the comparison with the paper, or None for an airframe
+    that is not a symmetric trirotor (or has no finite closed form)."""
+    from trirotor.analysis import closed_forms  # sympy's import, too, beside the JAX work
+
+    try:
+        closed_forms.symmetric_parameters(airframe)  # before deriving anything
+        form = closed_forms.trirotor_closed_form(reaction, rotor_drag).evaluate(airframe)
+    except ValueError:
+        return None, None
+    return form, closed_forms.compare_with_paper(reaction, rotor_drag)
+
+
+def _numeric_analyses(model: EulerModel) -> AnalysisReport:
+    """Everything but the closed forms (left None)."""
+    airframe, reaction, rotor_drag = model.airframe, model.reaction, model.rotor_drag
     eq = find_equilibrium(model)
     rel = find_relative_equilibrium(model)
     verdict = stabilizability(model, equilibrium=eq)
     ctrb = controllability(yaw_free_linearization(model, rel)) if rel.exists else None
     degrees = alpha_rank = zd = None
     singular_set = "not computed (no relative equilibrium)"
-    if rel.exists:
-        x = jnp.asarray(rel.euler_state)
-        dec = position_decoupling(model, x)
-        degrees = dec.degrees
-        alpha = np.asarray(dec.alpha(0.0, x))
-        alpha_rank = int(np.linalg.matrix_rank(alpha))
+    if rel.exists:  # the output structure on the yaw-free model, where the zero dynamics live
+        reduced = YawReducedModel(model)
+        x = jnp.asarray(rel.reduced_state)
+        degrees = position_relative_degree(reduced, x)
         if degrees == (3, 3, 3) and airframe.n_rotors == 3:
             singular_set = (
                 "alpha = R A diag(2 k_i |Omega_i|) J_Omega / m with J_Omega invertible: "
                 "singular exactly where some rotor speed Omega_i = 0"
             )
-            zd = zero_dynamics(model, rel)
+            zd = zero_dynamics(model, rel, degrees=degrees)
+            alpha = zd.alpha  # computed with the zero dynamics' Jacobian
         else:
             singular_set = (
                 f"relative degree {degrees} with {airframe.n_rotors} inputs: the position output "
                 "is not a square decoupled output here; zero dynamics not computed"
             )
-    try:
-        form = closed_forms.trirotor_closed_form(reaction, rotor_drag).evaluate(airframe)
-        comparison = closed_forms.compare_with_paper(reaction, rotor_drag)
-    except ValueError:  # not a symmetric trirotor
-        form = comparison = None
+            alpha = np.asarray(position_decoupling(reduced, x, degrees).alpha(0.0, x))
+        alpha_rank = int(np.linalg.matrix_rank(alpha))
     return AnalysisReport(
         airframe=airframe,
         reaction=reaction,
@@ -182,6 +216,6 @@ def analyze(model: EulerModel | QuaternionModel) -> AnalysisReport:
         alpha_rank=alpha_rank,
         alpha_singular_set=singular_set,
         zero_dynamics=zd,
-        closed_form=form,
-        paper_comparison=comparison,
+        closed_form=None,
+        paper_comparison=None,
     )

@@ -12,12 +12,12 @@ d sigma) is the linearized zero dynamics. psi adds one structural zero eigenvalu
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import sympy as sp
 
 from trirotor.analysis.equilibria import Equilibrium, euler_model_at
 from trirotor.model.airframe import Airframe, unnamed
@@ -25,6 +25,7 @@ from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.lie import (
     Decoupling,
     decoupling,
+    decoupling_terms,
     lie_derivative,
     lie_derivatives,
     relative_degree,
@@ -37,6 +38,7 @@ __all__ = [
     "ZeroDynamicsMap",
     "alpha_singular_rotors",
     "position_decoupling",
+    "position_relative_degree",
     "zero_dynamics",
     "zero_dynamics_jacobian",
     "zero_dynamics_map",
@@ -48,9 +50,17 @@ def _position(t: jax.Array, x: jax.Array) -> jax.Array:
     return x[0:3]  # e = Rz(psi)^T (xi - xi_ref) in the yaw-free model; xi - xi_ref in Euler form
 
 
-def position_decoupling(model: EulerModel | YawReducedModel, x: jax.Array) -> Decoupling:
-    """Relative degree and decoupling of the position output at x (Euler or yaw-free model)."""
-    degrees = relative_degree(_position, model.f, model.g, 0.0, x)
+def position_relative_degree(model: EulerModel | YawReducedModel, x: jax.Array) -> tuple[int, ...]:
+    """Relative degree of the position output at x (Euler or yaw-free model; the same for both,
+    as e = Rz(psi)^T (xi - xi_ref) and its first derivatives do not see the inputs)."""
+    return relative_degree(_position, model.f, model.g, 0.0, x)
+
+
+def position_decoupling(
+    model: EulerModel | YawReducedModel, x: jax.Array, degrees: tuple[int, ...] | None = None
+) -> Decoupling:
+    """Relative degree (unless given) and decoupling of the position output at x."""
+    degrees = position_relative_degree(model, x) if degrees is None else degrees
     return decoupling(_position, model.f, model.g, degrees)
 
 
@@ -73,6 +83,8 @@ class ZeroDynamics:
     """n_states - sum(r) of the full Euler model (6 for the trirotor)."""
     eigenvalues: np.ndarray
     """The dimension - 1 eigenvalues on the yaw-free model, plus the structural 0 of psi."""
+    alpha: np.ndarray
+    """The decoupling matrix at the point (yaw-free model; the Euler model's at psi = 0)."""
     alpha_singular_values: np.ndarray
     invariance_defect: float
     """|A_cl N - N A_zd| / |A_cl|: how exactly T Z* is invariant (a self-check, ~1e-12)."""
@@ -104,10 +116,14 @@ def zero_dynamics_jacobian(
     differentiating u* is, but without differentiating alpha (itself a Jacobian of L_f^(r-1) h):
     for the trirotor a 22 % smaller graph and about 1 s less XLA compile per model.
     """
-    dec = decoupling(_position, reduced.f, reduced.g, degrees)
     hs = lie_derivatives(_position, reduced.f, max(degrees) - 1)
-    alpha = dec.alpha(0.0, x)
-    u = jnp.linalg.solve(alpha, -dec.beta(0.0, x))
+    _, alpha, beta = decoupling_terms(_position, reduced.f, reduced.g, degrees, 0.0, x)
+    u = jnp.linalg.solve(alpha, -beta)
+
+    def chains(z: jax.Array) -> jax.Array:  # sigma (Eq. 32), as decoupling_terms orders it
+        return jnp.concatenate(
+            [jnp.stack([hs[k](0.0, z)[i] for k in range(r)]) for i, r in enumerate(degrees)]
+        )
 
     def phi(z: jax.Array) -> jax.Array:  # y^(r) = beta + alpha u at the fixed u (Eq. 35)
         along = {r: lie_derivative(hs[r - 1], lambda w: reduced.F(w, u)) for r in set(degrees)}
@@ -118,7 +134,7 @@ def zero_dynamics_jacobian(
     F_u = jax.jacfwd(lambda v: reduced.F(x, v))(u)
     A_cl = F_z - F_u @ jnp.linalg.solve(alpha, jax.jacfwd(phi)(x))
     s = state_scales(x)
-    dsigma = jax.jacfwd(lambda z: dec.chains(0.0, z))(x) * s[None, :]
+    dsigma = jax.jacfwd(chains)(x) * s[None, :]
     dsigma = dsigma / jnp.linalg.norm(dsigma, axis=1, keepdims=True)  # same null space
     r = sum(degrees)
     _, _, Vt = jnp.linalg.svd(dsigma)
@@ -127,28 +143,37 @@ def zero_dynamics_jacobian(
     return N_s.T @ A_s @ N_s, alpha, A_cl, N_s * s[:, None]
 
 
-def state_scales(x: jax.Array) -> jax.Array:
-    """Characteristic magnitudes of the states at the operating point: max(|x_i|, 1)."""
-    return jnp.maximum(jnp.abs(x), 1.0)
+def state_scales(x: jax.Array, xp: Any = jnp) -> jax.Array:
+    """Characteristic magnitudes of the states at the operating point: max(|x_i|, 1)
+    (``xp``: the array namespace, ``jax.numpy`` or ``numpy``)."""
+    return xp.maximum(xp.abs(x), 1.0)
 
 
-def zero_dynamics(model: EulerModel | QuaternionModel, eq: Equilibrium) -> ZeroDynamics:
-    """Zero dynamics of ``model``'s position output at a spinning (or true) equilibrium."""
+def zero_dynamics(
+    model: EulerModel | QuaternionModel,
+    eq: Equilibrium,
+    *,
+    degrees: tuple[int, ...] | None = None,
+) -> ZeroDynamics:
+    """Zero dynamics of ``model``'s position output at a spinning (or true) equilibrium;
+    ``degrees``: its relative degree there (:func:`position_relative_degree`) if already known."""
     euler = euler_model_at(model, eq)
     reduced = YawReducedModel(euler)
     x = jnp.asarray(eq.reduced_state)
-    degrees = relative_degree(_position, reduced.f, reduced.g, 0.0, x)
-    A_zd, alpha, A_cl, N = eqx.filter_jit(zero_dynamics_jacobian)(unnamed(reduced), x, degrees)
-    s = state_scales(x)  # the defect in the scaled states, where N is orthonormal
+    degrees = position_relative_degree(reduced, x) if degrees is None else degrees
+    jacobians = eqx.filter_jit(zero_dynamics_jacobian)(unnamed(reduced), x, degrees)
+    A_zd, alpha, A_cl, N = (np.asarray(a) for a in jacobians)
+    s = state_scales(eq.reduced_state, np)  # the defect in the scaled states: N orthonormal
     A_s, N_s = A_cl * s[None, :] / s[:, None], N / s[:, None]
-    defect = float(jnp.linalg.norm(A_s @ N_s - N_s @ A_zd) / jnp.linalg.norm(A_s))
+    defect = float(np.linalg.norm(A_s @ N_s - N_s @ A_zd) / np.linalg.norm(A_s))
     eigenvalues = np.concatenate([np.asarray(jnp.linalg.eigvals(A_zd)), [0.0]])
     order = np.argsort(-eigenvalues[:-1].real)
     return ZeroDynamics(
         relative_degree=degrees,
         dimension=euler.n_states - sum(degrees),
         eigenvalues=np.concatenate([eigenvalues[:-1][order], [0.0]]),
-        alpha_singular_values=np.asarray(jnp.linalg.svd(alpha, compute_uv=False)),
+        alpha=alpha,
+        alpha_singular_values=np.linalg.svd(alpha, compute_uv=False),
         invariance_defect=defect,
     )
 
@@ -201,6 +226,8 @@ def zero_dynamics_map(
     The spinning hover at each grid point comes from the sympy closed forms
     (:mod:`trirotor.analysis.closed_forms`), which is what makes the sweep vectorizable.
     """
+    import sympy as sp  # here only: analyze imports it beside its JAX work (report.py)
+
     from trirotor.analysis import closed_forms as cf
 
     for name, _ in (x, y):
