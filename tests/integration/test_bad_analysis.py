@@ -33,7 +33,7 @@ EQUILIBRIA = [
     case("analyses", "no-thrust-no-equilibrium", ("paper", None, 0.0), find_equilibrium, True, r"no equilibrium exists for these parameters: no rotor has thrust \(every thrust coefficient is 0\)"),
     case("analyses", "no-thrust-no-relative-equilibrium", ("stable", None, 0.0), find_relative_equilibrium, True, r"no relative equilibrium exists for these parameters: no rotor has thrust"),
     case("analyses", "paper-theorem-1-proven", ("paper", None, None), find_equilibrium, True, r"no equilibrium exists for these parameters: the symmetric trirotor hovers only spinning, at psi_dot\* = 28\.\d+ rad/s \(closed form; paper Theorem 1"),
-    case("analyses", "heavy-search-did-not-converge", ("stable", 1e300, None), find_relative_equilibrium, False, r"the relative equilibrium search did not converge: .*which does not prove that none exists"),
+    case("analyses", "heavy-search-did-not-converge", ("stable", 1e300, None), find_relative_equilibrium, False, r"the relative equilibrium search did not converge: .*which does not prove that none exists", marks=[pytest.mark.slow]),
     case("analyses", "heavy-paper-theorem-1-still-proven", ("paper", 1e300, None), find_equilibrium, True, r"no equilibrium exists for these parameters: the symmetric trirotor hovers only spinning"),
 ]
 # fmt: on
