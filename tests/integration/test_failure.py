@@ -357,11 +357,13 @@ def test_recovery_then_moves_to_a_new_position(quad, hover_lqr, recovery_one):
 
 
 @pytest.mark.slow
-def test_recovery_monte_carlo(quad, flights):
+@pytest.mark.parametrize("failed", [(1,), (1, 3)])
+def test_recovery_monte_carlo(quad, flights, failed):
     """Issue 15's Monte Carlo, as the example runs it (seed 0): 100 runs, t_f in [1, 2] s, delay
-    in [0, 100] ms, attitude up to 5 deg off; at least 95 % recover."""
+    in [0, 100] ms, attitude up to 5 deg off, for rotor 1 and for the opposing pair 1, 3; at
+    least 95 % recover."""
     example, nominal, designs = flights
-    outcomes, _ = example.fly(quad, nominal, designs[(1,)], example.draw_cases(100, seed=0))
+    outcomes, _ = example.fly(quad, nominal, designs[failed], example.draw_cases(100, seed=0))
     recovered = sum(o.recovered for o in outcomes)
     worst = max(o.hold_error for o in outcomes)
     print(f"recovered {recovered}/100, worst hold error {worst:.3f} m")
