@@ -13,6 +13,7 @@ seeds; whether a solution exists is decided by the residual, which is always rep
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -34,6 +35,7 @@ from trirotor.model.rotation import quaternion_from_euler
 
 __all__ = [
     "Equilibrium",
+    "SearchEquations",
     "euler_model_at",
     "find_equilibrium",
     "find_relative_equilibrium",
@@ -146,32 +148,36 @@ def _evaluate(problem: _Problem, z: Array) -> tuple[Array, ...]:
     return residual, jax.jacfwd(problem.residual)(z), x, u, euler_state_from_quaternion_state(x)
 
 
-class _Equations:
-    """The equations of one search as numpy functions of its unknowns (without the yaw rate for
-    a true equilibrium); the last evaluation is kept, as least squares asks for the Jacobian at
-    the point whose residual it just computed."""
+class SearchEquations:
+    """A search's equations as numpy functions of its unknowns z, from ``evaluate_full``, a
+    function of the full unknowns (spin slot z[2] included) giving (residual, Jacobian, ...).
+    At rest the search has no spin unknown: 0 is inserted at z[2] and the Jacobian's column 2
+    dropped. The last evaluation is kept, as the solvers ask for the residual and the Jacobian
+    at one point in two calls; residual and Jacobian are copies (a solver may write into them).
+    """
 
-    def __init__(self, problem: _Problem, spinning: bool):
-        self.problem, self.spinning = problem, spinning
+    def __init__(self, evaluate_full: Callable[[np.ndarray], tuple[Any, ...]], spinning: bool):
+        self.evaluate_full, self.spinning = evaluate_full, spinning
         self._last: tuple[bytes, tuple[np.ndarray, ...]] | None = None
 
     def full(self, z: np.ndarray) -> np.ndarray:
-        """The shared unknowns (yaw rate 0 inserted for a true equilibrium)."""
+        """The full unknowns (spin 0 inserted at rest)."""
         return np.asarray(z, dtype=float) if self.spinning else np.insert(z, 2, 0.0)
 
     def evaluate(self, z: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(residual, Jacobian in the search's unknowns, ...) at z."""
         key = np.asarray(z, dtype=float).tobytes()
         if self._last is None or self._last[0] != key:
-            values = _evaluate(self.problem, jnp.asarray(self.full(z)))
-            self._last = (key, tuple(np.asarray(v) for v in values))
+            r, J, *rest = (np.asarray(v) for v in self.evaluate_full(self.full(z)))
+            J = J if self.spinning else np.delete(J, 2, axis=1)
+            self._last = (key, (r, J, *rest))
         return self._last[1]
 
     def residual(self, z: np.ndarray) -> np.ndarray:
-        return self.evaluate(z)[0]
+        return self.evaluate(z)[0].copy()
 
     def jacobian(self, z: np.ndarray) -> np.ndarray:
-        J = self.evaluate(z)[1]
-        return J if self.spinning else np.delete(J, 2, axis=1)
+        return self.evaluate(z)[1].copy()
 
 
 def _seeds(af: Airframe, reaction: Reaction, spinning: bool, n_random: int, seed: int):
@@ -227,7 +233,7 @@ def _solve(
     seeds, Omega_h, rate_scale, b0 = _seeds(airframe, reaction, spinning, n_random, seed)
     n_primary = len(seeds) // (n_random + 1)
     problem = unnamed(_Problem(model, jnp.asarray(Omega_h), jnp.asarray(rate_scale)))
-    equations = _Equations(problem, spinning)
+    equations = SearchEquations(lambda z: _evaluate(problem, jnp.asarray(z)), spinning)
     candidates = []
     for z0 in seeds:
         # Seeds come upright first: once one of those converges, the random tilts are not needed.

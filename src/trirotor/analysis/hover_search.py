@@ -21,7 +21,12 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from trirotor.analysis.equilibria import RESIDUAL_TOL, Equilibrium, vertical_in_body
+from trirotor.analysis.equilibria import (
+    RESIDUAL_TOL,
+    Equilibrium,
+    SearchEquations,
+    vertical_in_body,
+)
 from trirotor.model.airframe import unnamed
 from trirotor.model.dynamics import QuaternionModel, euler_state_from_quaternion_state
 from trirotor.model.rotation import quaternion_from_euler
@@ -195,27 +200,8 @@ def find_hover(
     p = unnamed(_Problem(model, jnp.asarray(float(spinning)), mask, *scales))
     evaluate_compiled = _compiled(jax.tree_util.tree_structure(p))
     arrays = jax.tree_util.tree_leaves(p)
-    last: dict[bytes, tuple[np.ndarray, ...]] = {}
-
-    def full(z: np.ndarray) -> np.ndarray:
-        """z with the spin slot (zero at rest, where the search has no such unknown)."""
-        return np.asarray(z, dtype=float) if spinning else np.insert(z, 2, 0.0)
-
-    def evaluate(z: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(residual, Jacobian, state, torques) at z, the last point's kept (scipy asks for
-        the residual and the Jacobian at one point in two calls)."""
-        key = np.asarray(z, dtype=float).tobytes()
-        if key not in last:
-            r, J, x, u = (np.asarray(a) for a in evaluate_compiled(arrays, full(z)))
-            last.clear()
-            last[key] = (r, J if spinning else np.delete(J, 2, axis=1), x, u)
-        return last[key]
-
-    def residual(z: np.ndarray) -> np.ndarray:
-        return evaluate(z)[0].copy()  # copies: the solvers may write into what they get
-
-    def jacobian(z: np.ndarray) -> np.ndarray:
-        return evaluate(z)[1].copy()
+    equations = SearchEquations(lambda z: evaluate_compiled(arrays, z), spinning)
+    evaluate, residual, jacobian = equations.evaluate, equations.residual, equations.jacobian
 
     def lift(z: np.ndarray) -> np.ndarray:
         """Thrusts over k_i Omega_h^2 (dimensionless) of the bounded rotors, and d/dz."""
