@@ -31,12 +31,17 @@ def _run_folder() -> Path:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """The run's folder (made by the controller, inherited by the workers it starts), and JAX's
-    persistent compilation cache in it: a computation one worker compiled, the other loads.
-    Empty at the start of each run, so nothing is carried from an earlier run."""
+    """The run's folder (made by the controller, inherited by the workers it starts), and in it
+    JAX's persistent compilation cache and the numba kernel cache of every test, in and out of
+    process: a kernel or computation one worker compiled, the other loads. Empty at the start of
+    each run, so nothing is carried from an earlier run. One kernel folder for the whole run, so
+    that no process holds two copies of one kernel module (same name, two folders): a worker
+    that did once failed inside numba's boxing ("'descr' is NULL"), not reproduced since."""
     if not hasattr(config, "workerinput"):
         os.environ[_RUN_FOLDER] = tempfile.mkdtemp(prefix="trirotor-tests-")
+        (_run_folder() / "kernels").mkdir()
     os.environ[JAX_CACHE_ENV] = str(_run_folder() / "jax")  # the CLI's, in and out of process
+    os.environ["TRIROTOR_CACHE_DIR"] = str(_run_folder() / "kernels")
     enable_jax_cache()
 
 
@@ -117,23 +122,8 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture(scope="session")
-def kernel_folder():
-    """This test run's numba kernel cache, shared by its xdist workers: empty at the start of
-    the run, so every kernel is generated and compiled from nothing once per run."""
-    folder = _run_folder() / "kernels"
-    folder.mkdir(exist_ok=True)
-    return folder
-
-
-@pytest.fixture(scope="module")
-def kernel_cache(kernel_folder):
-    """TRIROTOR_CACHE_DIR set to the session's fresh kernel cache for the module that asks for it
-    (the numba backend's tests: the first use compiles from nothing and a second process sees
-    exactly this run's files); the caller's setting is restored after the module."""
-    old = os.environ.get("TRIROTOR_CACHE_DIR")
-    os.environ["TRIROTOR_CACHE_DIR"] = str(kernel_folder)
-    yield kernel_folder
-    if old is None:
-        del os.environ["TRIROTOR_CACHE_DIR"]
-    else:
-        os.environ["TRIROTOR_CACHE_DIR"] = old
+def kernel_cache() -> Path:
+    """This test run's numba kernel cache (``$TRIROTOR_CACHE_DIR`` of every test, set in
+    pytest_configure), shared by its xdist workers: empty at the start of the run, so every
+    kernel is generated and compiled from nothing once per run."""
+    return Path(os.environ["TRIROTOR_CACHE_DIR"])

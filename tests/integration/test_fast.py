@@ -4,9 +4,8 @@ kernel cache.
 
 Its comparisons with the reference implementations (QuaternionModel.F, the JAX references and
 laws, the diffrax simulator) are in tests/twins/test_fast.py. The kernel cache is a temporary
-folder for this test session (the kernel_cache fixture in tests/conftest.py, shared with the
-twins), so the first use compiles from nothing and the subprocess test sees exactly this run's
-files.
+folder for this test run (the kernel_cache fixture in tests/conftest.py, every test's), so the
+first use compiles from nothing and the subprocess test sees exactly this run's files.
 """
 
 from __future__ import annotations
@@ -26,8 +25,6 @@ from tests.helpers import near_hover_state
 from trirotor import QuaternionModel, preset
 from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate, simulate_ensemble
-
-pytestmark = pytest.mark.usefixtures("kernel_cache")
 
 
 def test_invariants_substitute_back_to_the_programs():

@@ -18,7 +18,7 @@ from trirotor.cli import app
 from trirotor.sweeps import open_sweep, spec_from_toml
 from trirotor.viz.plots import monte_carlo_figure, parameter_map_figure, stability_boundary
 
-pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("kernel_cache")]
+pytestmark = pytest.mark.slow
 
 # h1 (output zeroing, set-point) on the paper preset's airframe with 7 body drags and 3 rotor
 # drags: below d_r ~ 9.5e-3 the zero dynamics are unstable (docs/control.md) and the attitude

@@ -20,7 +20,7 @@ from trirotor.sweeps.chunk import initial_states
 from trirotor.sweeps.plan import make_plan
 from trirotor.sweeps.spec import METRICS
 
-pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("kernel_cache")]
+pytestmark = pytest.mark.slow
 
 SAMPLES = 11
 

@@ -22,8 +22,6 @@ from trirotor.control.references import Circle, SetPoint, Spiral, Switched
 from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate
 
-pytestmark = pytest.mark.usefixtures("kernel_cache")
-
 
 def _relative_error(a, b):
     """Largest error relative to the largest magnitude of its block (position, velocity,

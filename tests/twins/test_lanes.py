@@ -22,8 +22,6 @@ from trirotor.simulation.fast.simulate import run_batch
 from trirotor.simulation.runs import STATUSES, SimulationOptions
 from trirotor.simulation.steps import closed_loop_jumps, fixed_step_count, fixed_step_grid
 
-pytestmark = pytest.mark.usefixtures("kernel_cache")
-
 N = 20
 
 

@@ -15,8 +15,6 @@ from trirotor import LossOfEffectiveness, PropellerLost
 from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate, simulate_ensemble
 
-pytestmark = pytest.mark.usefixtures("kernel_cache")
-
 FAULTS = [LossOfEffectiveness(2, 0.23, 0.6), PropellerLost(1, 0.31)]
 TIMES = [0.23, 0.31]
 T1 = 0.4
