@@ -1,4 +1,8 @@
-"""Controllers that fly the default trirotor: relaxed-hover LQR and stabilized output zeroing."""
+"""Controllers that fly the default trirotor: relaxed-hover LQR and stabilized output zeroing.
+
+The trirotor's flights run on the compiled kernels (``backend="numba"``, held to the diffrax
+reference simulator by tests/twins/test_fast.py), which serve every one of these laws from one
+module; the quadrotor's flies on the reference simulator."""
 
 from __future__ import annotations
 
@@ -62,7 +66,7 @@ def test_output_zeroing_alone_is_unstable_on_the_default_preset():
     eq = find_relative_equilibrium(model)
     zd = zero_dynamics(model, eq)
     assert not zd.stable and zd.max_real_part > 1.0
-    traj = load_scenario("h1-paper-airframe").run()
+    traj = load_scenario("h1-paper-airframe").run(backend="numba")
     assert traj.status == "alpha_singular" and "rotor" in traj.message
     report = safety_report(traj, af, eq)
     assert any("zero dynamics" in w for w in report.warnings)
@@ -77,7 +81,8 @@ def test_flies_the_default_preset_from_perturbed_starts(name):
     assert design.stable and np.max(design.closed_loop_eigenvalues.real) < 0
     assert design.spin_needed
     eq = design.equilibrium
-    runs = simulate(model, design.controller, perturbed_starts(eq), (0.0, 20.0), saveat=201)
+    starts = perturbed_starts(eq)
+    runs = simulate(model, design.controller, starts, (0.0, 20.0), saveat=201, backend="numba")
     hover_speed = np.abs(eq.rotor_speeds).min()
     for run in runs:
         assert run.status == "completed"
@@ -101,7 +106,8 @@ def test_the_papers_move(name, shaping):
     )
     design = DESIGNS[name](model, ref)
     eq = design.equilibrium
-    run = simulate(model, design.controller, eq.quaternion_state, (0.0, 100.0), saveat=1001)
+    x0 = eq.quaternion_state
+    run = simulate(model, design.controller, x0, (0.0, 100.0), saveat=1001, backend="numba")
     assert run.status == "completed"
     assert np.linalg.norm(run.position[-1] - [20, 25, 30]) < 0.01
     tilt = np.degrees(np.asarray(jax.vmap(lambda x: tilt_from_hover(x, eq))(jnp.asarray(run.x))))

@@ -1,4 +1,9 @@
-"""Output zeroing in closed loop: linear error dynamics, events, batches, NetCDF, scenarios."""
+"""Output zeroing in closed loop: linear error dynamics, events, batches, NetCDF, scenarios.
+
+The flights (events, targets, tracking) run on the compiled kernels (``backend="numba"``),
+which tests/twins/test_fast.py holds to the diffrax reference simulator run for run: one
+machine-code module serves them all, where each diffrax loop is an XLA compilation of its own
+(about 12 s). The reference simulator's own batches, ensembles and statuses run on it."""
 
 from __future__ import annotations
 
@@ -48,7 +53,10 @@ def test_output_error_follows_the_designed_linear_dynamics(kind, stable):
     x0 = hover.copy()
     x0[0:3] = [0.3, -0.2, 0.1]
     ctrl = output_zeroing(model, PositionOutput(ref), jnp.asarray(x0))
-    traj = simulate(model, ctrl, x0, (0.0, 5.0), saveat=26, solver="dopri8", rtol=1e-11, atol=1e-12)
+    traj = simulate(
+        model, ctrl, x0, (0.0, 5.0), saveat=26, solver="dopri5", rtol=1e-11, atol=1e-12,
+        backend="numba",
+    )  # fmt: skip
     assert traj.status == "completed"
     sigma = np.asarray(jax.vmap(ctrl.sigma)(jnp.asarray(traj.t), jnp.asarray(traj.x)))
     Acl = ctrl.closed_loop_matrix
@@ -64,7 +72,7 @@ def test_unstable_zero_dynamics_end_in_an_alpha_singular_event(paper):
     x0 = hover.copy()
     x0[0] = 0.2
     ctrl = output_zeroing(model, PositionOutput(SetPoint([0.0, 0.0, 0.0])), jnp.asarray(x0))
-    traj = simulate(model, ctrl, x0, (0.0, 20.0))
+    traj = simulate(model, ctrl, x0, (0.0, 20.0), backend="numba")
     assert traj.status == "alpha_singular"
     assert 1.0 < traj.t_end < 10.0
     rotor = int(np.argmin(np.abs(traj.rotor_speeds[-1])))
@@ -125,7 +133,9 @@ def test_batch_equals_single_runs(stable):
 def test_netcdf_round_trip_is_exact_and_atomic(stable, tmp_path, monkeypatch):
     _, model, hover = stable
     ctrl = output_zeroing(model, PositionOutput(Circle([0.0, 0.0, 0.0])), jnp.asarray(hover))
-    traj = simulate(model, ctrl, hover, (0.0, 1.0), saveat=11, settings={"note": "test"})
+    traj = simulate(
+        model, ctrl, hover, (0.0, 1.0), saveat=11, settings={"note": "test"}, backend="numba"
+    )
     path = traj.save(tmp_path / "run.nc")
     back = Trajectory.load(path)
     for name in ("t", "x", "u", "output", "reference"):
@@ -155,7 +165,7 @@ def test_h1_from_several_attitudes_on_the_stable_preset(stable):
         x = hover.copy()
         x[6:10] = np.asarray(quaternion_from_euler(jnp.asarray(UPRIGHT + np.radians(d))))
         starts.append(x)
-    runs = simulate(model, ctrl, np.stack(starts), (0.0, 30.0), saveat=61)
+    runs = simulate(model, ctrl, np.stack(starts), (0.0, 30.0), saveat=61, backend="numba")
     for r in runs:
         assert r.status == "completed"
         assert np.abs(r.position[-1] - target).max() < 1e-6
@@ -169,7 +179,7 @@ def test_h2_spiral_with_the_50_s_switch(shaping, stable):
     _, model, hover = stable
     ref = Switched(Spiral([0, 0, 0]), Spiral([20, 25, 30]), 50.0, shaping=shaping, duration=10.0)
     ctrl = output_zeroing(model, PositionOutput(ref), jnp.asarray(hover))
-    r = simulate(model, ctrl, hover, (0.0, 100.0), saveat=101)
+    r = simulate(model, ctrl, hover, (0.0, 100.0), saveat=101, backend="numba")
     assert r.status == "completed"
     assert np.abs(r.position[-1] - [20, 25, 30]).max() < 0.01
     # the attitude (zero dynamics) ends upright on this airframe
@@ -183,7 +193,7 @@ def test_h3_circle_tracking(frequency, stable):
     x0 = hover.copy()
     x0[0] = 0.5
     ctrl = output_zeroing(model, PositionOutput(Circle([0, 0, 0], 0.5, frequency)), jnp.asarray(x0))
-    r = simulate(model, ctrl, x0, (0.0, 30.0), saveat=3001)
+    r = simulate(model, ctrl, x0, (0.0, 30.0), saveat=3001, backend="numba")
     assert r.status == "completed"
     late = r.t > 15.0
     assert np.linalg.norm(r.output[late], axis=1).max() < 1e-3  # steady tracking error < 1 mm
@@ -201,7 +211,7 @@ def test_fast_circles_lose_a_rotor(stable):
     x0 = hover.copy()
     x0[0] = 0.5
     ctrl = output_zeroing(model, PositionOutput(Circle([0, 0, 0], 0.5, 1.0)), jnp.asarray(x0))
-    r = simulate(model, ctrl, x0, (0.0, 10.0))
+    r = simulate(model, ctrl, x0, (0.0, 10.0), backend="numba")
     assert r.status == "alpha_singular" and r.t_end < 1.0
 
 

@@ -38,6 +38,17 @@ class _Linalg:
         return sp.sqrt(sum((a * a for a in v), sp.Integer(0)))
 
 
+def _min(*args: sp.Expr) -> sp.Expr:
+    """min, unevaluated: sympy's evaluation compares the arguments by factoring their
+    differences, a minute and more on a traced law's expressions, for a kernel that is the same."""
+    return sp.Min(*args, evaluate=False)
+
+
+def _max(*args: sp.Expr) -> sp.Expr:
+    """max, unevaluated (see :func:`_min`)."""
+    return sp.Max(*args, evaluate=False)
+
+
 class SymbolicNamespace:
     """The ``jax.numpy`` subset of the laws, on sympy expressions (object arrays)."""
 
@@ -51,12 +62,12 @@ class SymbolicNamespace:
     arctan2 = staticmethod(_elementwise(sp.atan2))
     sqrt = staticmethod(_elementwise(sp.sqrt))
     abs = staticmethod(_elementwise(sp.Abs))
-    minimum = staticmethod(_elementwise(sp.Min))
-    maximum = staticmethod(_elementwise(sp.Max))
+    minimum = staticmethod(_elementwise(_min))
+    maximum = staticmethod(_elementwise(_max))
 
     @staticmethod
     def clip(a: Any, lo: Any, hi: Any) -> Any:
-        return _elementwise(lambda v, a_, b_: sp.Min(sp.Max(v, a_), b_))(a, lo, hi)
+        return _elementwise(lambda v, a_, b_: _min(_max(v, a_), b_))(a, lo, hi)
 
     @staticmethod
     def where(condition: Any, a: Any, b: Any) -> Any:

@@ -100,6 +100,9 @@ class Invariants:
         self.parameters = tuple(parameters)
         self._parameters = frozenset(parameters)
         self._symbols: dict[sp.Expr, sp.Symbol] = {}
+        # by subexpression: a traced law's tree shares its subtrees, walked once each
+        self._invariants: dict[sp.Expr, bool] = {}
+        self._hoisted: dict[sp.Expr, sp.Expr] = {}
 
     @property
     def derived(self) -> list[tuple[sp.Symbol, sp.Expr]]:
@@ -112,17 +115,32 @@ class Invariants:
         return self.parameters + tuple(self._symbols.values())
 
     def _invariant(self, expr: sp.Expr) -> bool:
-        return expr.free_symbols <= self._parameters
+        """True if ``expr`` depends on the parameters alone (bottom up, remembered)."""
+        known = self._invariants.get(expr)
+        if known is None:
+            if expr.is_Atom:
+                known = expr.free_symbols <= self._parameters
+            else:
+                known = all(self._invariant(a) for a in expr.args)
+            self._invariants[expr] = known
+        return known
 
     def _name(self, expr: sp.Expr) -> sp.Expr:
+        if expr in self._symbols:
+            return self._symbols[expr]
         if len(expr.free_symbols) < 2:
             return expr
-        if expr not in self._symbols:
-            self._symbols[expr] = sp.Symbol(f"q_{len(self._symbols)}", real=True)
+        self._symbols[expr] = sp.Symbol(f"q_{len(self._symbols)}", real=True)
         return self._symbols[expr]
 
     def hoist(self, expr: sp.Expr) -> sp.Expr:
         """``expr`` with its largest parameter-only subexpressions replaced by derived ones."""
+        done = self._hoisted.get(expr)
+        if done is None:
+            done = self._hoisted[expr] = self._hoist(expr)
+        return done
+
+    def _hoist(self, expr: sp.Expr) -> sp.Expr:
         if expr.is_Atom:
             return expr
         if self._invariant(expr):

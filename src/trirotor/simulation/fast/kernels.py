@@ -84,7 +84,9 @@ def kernel_source(
     """(source of the kernel module, floating point operation counts of its kernels).
 
     The module holds the model's ``rhs``, the reference kernels and one kernel per law: the
-    built-in laws (:func:`~trirotor.simulation.fast.lowering.builtin_laws`), then ``laws``.
+    built-in laws (:func:`~trirotor.simulation.fast.lowering.builtin_laws`), or ``laws`` in
+    their place (a module of another law's structure serves that law alone, and numba compiles
+    only it).
     """
     from trirotor.model.newton_euler import position_terms, symbolic_model
     from trirotor.simulation.fast.codegen import (  # sympy: only to generate
@@ -123,7 +125,7 @@ def kernel_source(
         invariants,
     )
     flops = {"rhs": rhs.flops, "position_terms": terms.flops}
-    specs = [trace_law(c, m, f"L{k + 1}_") for k, c in enumerate((*builtin_laws(n), *laws))]
+    specs = [trace_law(c, m, f"L{k + 1}_") for k, c in enumerate(laws or builtin_laws(n))]
     sources, calls = [], []
     for k, spec in enumerate(specs, start=1):
         unused = [sp.Symbol(f"unused_{i}") for i in range(REFERENCE_SIZE)]
@@ -366,7 +368,7 @@ def compile_model(
     """The kernel module for ``model`` (or a rotor count and conventions), generated on first use.
 
     The module holds the built-in laws; ``controller``, if its structure is not one of them,
-    selects a module that also holds its law (generated once per structure). numba compiles
+    selects a module that holds its law alone (generated once per structure). numba compiles
     each kernel on its first call, or loads it from its disk cache; see :func:`warm_up` in
     :mod:`trirotor.simulation.fast.simulate` to do that ahead of time.
     """

@@ -11,7 +11,8 @@ model, so every number of the law reaches the kernel by construction.
 
 A kernel module holds the built-in laws (relaxed hover, output zeroing of the position,
 stabilized output zeroing); a controller of another structure (for example output zeroing of
-a :class:`~trirotor.control.outputs.SymbolicOutput`) gets a module of its own, generated once.
+a :class:`~trirotor.control.outputs.SymbolicOutput`) gets a module of its own, generated once,
+which holds that law alone (numba compiles only it).
 """
 
 from __future__ import annotations
