@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -131,6 +132,24 @@ def test_batch_equals_single_runs(h2_spiral, rng):
     for p, x, run in zip(plants, starts, runs, strict=True):
         single = simulate(p, None, x, (0.0, 0.5), saveat=6, backend="numba", solver="rk4", dt=1e-3)
         np.testing.assert_array_equal(run.x, single.x)
+
+
+def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_cache):
+    """The second process of ``warming_up`` (reproduce starts it with the analyses) leaves
+    the serial, batch and lanes kernels in the run's kernel cache, and a caller that leaves
+    first kills it."""
+    from trirotor.simulation.fast import compile_model, warming_up
+
+    with warming_up("paper") as compiling:
+        assert compiling.wait(timeout=300) == 0
+    kernels = compile_model(QuaternionModel(preset("paper")))  # the source is there: imported
+    assert not kernels.generated and kernels.path.parent == kernel_cache
+    cached = {p.name for p in (kernel_cache / "__pycache__").iterdir()}
+    for name in ("simulate_one", "simulate_batch", "simulate_lanes"):
+        assert any(c.startswith(f"{kernels.path.stem}.{name}-") for c in cached), name
+    with warming_up("paper") as left:
+        pass
+    assert left.returncode == -signal.SIGKILL
 
 
 @pytest.mark.slow

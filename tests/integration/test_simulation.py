@@ -219,8 +219,8 @@ def test_fast_circles_lose_a_rotor(stable):
 def test_every_shipped_scenario_runs(tmp_path, kernel_cache):
     names = list_scenarios()
     assert {"h1-setpoint", "h2-spiral", "h3-circle", "h1-paper-airframe"} <= set(names)
-    # the rotor failures fly on JAX in test_failure.py: numba would trace each recovery table
-    # for about a minute (docs/failure.md)
+    # the rotor failures fly on JAX in test_failure.py: numba would compile each recovery
+    # table's law for minutes (docs/failure.md)
     failures = {n for n in names if "fault" in load_scenario(n).data}
     assert failures == {
         "quadrotor-rotor-failure", "quadrotor-two-opposing-failed", "hexarotor-rotor-failure",

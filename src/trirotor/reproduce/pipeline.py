@@ -44,6 +44,7 @@ from trirotor.reproduce.evidence_types import (
 from trirotor.reproduce.figures import write_figures
 from trirotor.reproduce.render import render_html, render_markdown
 from trirotor.scenarios import load_scenario
+from trirotor.simulation.fast import warming_up
 from trirotor.trajectory import Trajectory
 from trirotor.viz.animation import animate
 
@@ -335,7 +336,9 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
     figures.mkdir()
     data.mkdir()
     paper, stable = preset("paper"), preset("stable")
-    with _Steps(list(STEPS), show) as steps:
+    # numba compiles the trirotor's kernels (every run's, paper and stable alike) in a second
+    # process while the analyses (JAX) run here; the scenarios step waits for them
+    with warming_up("paper") as compiling, _Steps(list(STEPS), show) as steps:
         analyses = steps.run(
             STEPS[0],
             lambda: Analyses(
@@ -346,7 +349,12 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         model, equilibria = steps.run(STEPS[1], lambda: _model_and_equilibria(paper, analyses))
         theorems = steps.run(STEPS[2], lambda: _theorems(analyses, budget))
         zero = steps.run(STEPS[3], lambda: _zero_dynamics(paper, stable, budget))
-        scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget))
+
+        def scenarios_step() -> tuple[ScenarioRuns, SpinAndOrbit]:
+            compiling.wait()  # the second process's compile, overlapped with the steps above
+            return _scenarios(budget)
+
+        scenarios, h3_numbers = steps.run(STEPS[4], scenarios_step)
         basins = steps.run(STEPS[5], lambda: _basins(budget, data))
         flights = steps.run(STEPS[6], lambda: _flights(budget))
         failure = steps.run(STEPS[7], lambda: evidence.failure_tables(budget.failure_set_size))

@@ -20,7 +20,7 @@ from trirotor.simulation.fast.kernels import (
     cache_dir,
     compile_model,
 )
-from trirotor.simulation.fast.simulate import simulate_numba, warm_up
+from trirotor.simulation.fast.simulate import simulate_numba, warm_up, warming_up
 
 __all__ = [
     "CompiledModel",
@@ -31,4 +31,5 @@ __all__ = [
     "parameter_vector",
     "simulate_numba",
     "warm_up",
+    "warming_up",
 ]

@@ -8,7 +8,11 @@ simulator's options, events and stopping rules; the results become the same
 
 from __future__ import annotations
 
+import contextlib
 import math
+import subprocess
+import sys
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -21,7 +25,14 @@ from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajecto
 from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
 
-__all__ = ["integrate_runs", "plant_parameters", "run_batch", "simulate_numba", "warm_up"]
+__all__ = [
+    "integrate_runs",
+    "plant_parameters",
+    "run_batch",
+    "simulate_numba",
+    "warm_up",
+    "warming_up",
+]
 
 
 def _clip_floor(t1: float) -> float:
@@ -229,3 +240,33 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
         )
     kernels.rhs(x0[0], np.zeros(n), p[0], np.empty(13 + n))
     return kernels
+
+
+@contextlib.contextmanager
+def warming_up(airframe: str) -> Iterator[subprocess.Popen]:
+    """:func:`warm_up` of the preset ``airframe``'s QuaternionModel in a second process, while
+    the caller goes on with other work (numba holds the interpreter while it compiles, so a
+    thread would not overlap it); yields the process, whose ``wait()`` returns once the kernels
+    are in the kernel cache (a failed warm-up only means that the caller compiles them itself).
+
+    The process is started without fork (subprocess, in a process group of its own, so a
+    terminal's Ctrl-C goes to the caller alone) and killed if the caller leaves first.
+    """
+    script = (
+        "from trirotor import QuaternionModel, preset\n"
+        "from trirotor.simulation.fast import warm_up\n"
+        f"warm_up(QuaternionModel(preset({airframe!r})))\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        process_group=0,
+    )
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
