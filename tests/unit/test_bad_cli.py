@@ -179,6 +179,7 @@ def read_only(files, tmp_path_factory) -> dict[str, tuple[int, str]]:
     return {p.id: tuple(r) for p, r in zip(READ_ONLY, results, strict=True)}
 
 
+@pytest.mark.xdist_group("read-only")  # one worker runs the cases' one process (8 s)
 @pytest.mark.parametrize(("args", "match"), READ_ONLY)
 def test_read_only_output_is_refused_before_the_work(read_only, request, args, match):
     code, stderr = read_only[request.node.callspec.id]
