@@ -18,6 +18,8 @@ from trirotor.simulation import simulate, simulate_ensemble
 FAULTS = [LossOfEffectiveness(2, 0.23, 0.6), PropellerLost(1, 0.31)]
 TIMES = [0.23, 0.31]
 T1 = 0.4
+# One worker runs the module (xdist_group), so its four-run module fixture runs once (~15 s).
+pytestmark = pytest.mark.xdist_group("plant-faults")
 
 
 @pytest.fixture(scope="module")
