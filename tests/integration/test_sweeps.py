@@ -79,10 +79,7 @@ class Cluster:
         file = folder / "scheduler.json"
         self._start("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                     "--port", "0", "--no-dashboard", "--scheduler-file", str(file))  # fmt: skip
-        deadline = time.monotonic() + 60
-        while not file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        self.address = json.loads(file.read_text())["address"]
+        self.address = self._address(file, deadline=time.monotonic() + 60)
         assert self.address.startswith("tcp://127.0.0.1:")
         self.workers = [
             self._start(
@@ -104,6 +101,18 @@ class Cluster:
         ]
         with Client(self.address) as client:
             client.wait_for_workers(2, timeout=60)
+
+    @staticmethod
+    def _address(file: Path, deadline: float) -> str:
+        """The scheduler's address from its file, once the file is whole: the scheduler writes
+        it in place (not by rename), so a read can see it empty or half written."""
+        while True:
+            try:
+                return json.loads(file.read_text())["address"]
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.1)
 
     def _start(self, name: str, module: str, *args: str) -> subprocess.Popen:
         log = open(self.folder / f"{name}.log", "wb")  # noqa: SIM115 (closed with the process)
