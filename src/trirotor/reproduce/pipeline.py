@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -93,8 +94,7 @@ QUICK = Budget(
 )
 
 BACKEND = "numba"
-"""Every closed-loop run goes through the compiled kernels (:mod:`trirotor.simulation.fast`); the
-tests check them against the diffrax reference simulator."""
+"""Every closed-loop run: the compiled kernels, which the tests hold to the diffrax simulator."""
 
 
 @dataclass(frozen=True)
@@ -289,10 +289,11 @@ def _zero_dynamics(paper: Airframe, stable: Airframe, budget: Budget) -> ZeroDyn
     )
 
 
-def _scenarios(budget: Budget) -> tuple[ScenarioRuns, SpinAndOrbit]:
+def _scenarios(budget: Budget, compiling: subprocess.Popen) -> tuple[ScenarioRuns, SpinAndOrbit]:
     def run(name: str) -> Trajectory:
         return _scenario(name, budget).run(backend=BACKEND)
 
+    compiling.wait()  # numba's compile in a second process, started with the run (warming_up)
     runs = ScenarioRuns(
         h1_setpoint=run("h1-setpoint"),
         h1_paper_airframe=run("h1-paper-airframe"),
@@ -336,8 +337,6 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
     figures.mkdir()
     data.mkdir()
     paper, stable = preset("paper"), preset("stable")
-    # numba compiles the trirotor's kernels (every run's, paper and stable alike) in a second
-    # process while the analyses (JAX) run here; the scenarios step waits for them
     with warming_up("paper") as compiling, _Steps(list(STEPS), show) as steps:
         analyses = steps.run(
             STEPS[0],
@@ -349,12 +348,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         model, equilibria = steps.run(STEPS[1], lambda: _model_and_equilibria(paper, analyses))
         theorems = steps.run(STEPS[2], lambda: _theorems(analyses, budget))
         zero = steps.run(STEPS[3], lambda: _zero_dynamics(paper, stable, budget))
-
-        def scenarios_step() -> tuple[ScenarioRuns, SpinAndOrbit]:
-            compiling.wait()  # the second process's compile, overlapped with the steps above
-            return _scenarios(budget)
-
-        scenarios, h3_numbers = steps.run(STEPS[4], scenarios_step)
+        scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget, compiling))
         basins = steps.run(STEPS[5], lambda: _basins(budget, data))
         flights = steps.run(STEPS[6], lambda: _flights(budget))
         failure = steps.run(STEPS[7], lambda: evidence.failure_tables(budget.failure_set_size))
