@@ -1,9 +1,10 @@
 """Sympy programs -> Python source of a numba kernel, with common subexpressions shared.
 
-A kernel reads scalars from its input arrays into locals, evaluates the program's intermediates
-and the ``sympy.cse`` replacements in dependency order and writes the outputs into preallocated
-arrays; it allocates nothing, so numba compiles it to straight-line machine code. The floating
-point operation count is ``sympy.count_ops`` summed over everything evaluated, after CSE.
+A kernel reads the scalars it uses more than once from its input arrays into locals (the others
+where they are used), evaluates the program's intermediates and the ``sympy.cse`` replacements in
+dependency order and writes the outputs into preallocated arrays; it allocates nothing, so numba
+compiles it to straight-line machine code. The floating point operation count is
+``sympy.count_ops`` summed over everything evaluated, after CSE.
 
 Subexpressions of the parameters alone (``J_r^-1 A``, ``A^T J_r^-1 A`` and the like) are the
 same at every evaluation; :class:`Invariants` takes them out of the kernels into derived entries
@@ -17,6 +18,8 @@ at ``flat[ravel(index) * LANES + l]``, and the body runs in a loop over l, which
 
 from __future__ import annotations
 
+import re
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -28,6 +31,7 @@ from trirotor.model.newton_euler import Program
 
 __all__ = ["LANES", "GeneratedKernel", "Invariants", "generate_invariants", "generate_kernel"]
 
+_NAME = re.compile(r"\b[A-Za-z_]\w*\b")
 DECORATOR = '@njit(cache=True, error_model="numpy", _nrt=False)'
 LANES = 16
 """Runs per lanes kernel call: AVX-512 takes 8 doubles, and LLVM vectorizes a loop of 16 (at 8
@@ -232,6 +236,10 @@ def generate_kernel(
             writes.append((array, index, shape, printer.doprint(finals[k])))
             k += 1
     assigned = [f"{s.name} = {printer.doprint(e)}" for s, e in body]
+    # An element read once is read where it is used: numba's lowering grows faster than the
+    # number of named locals (a recovery table's law reads thousands of gains, once each).
+    uses = Counter(_NAME.findall("\n".join(assigned + [e for *_, e in writes])))
+    once = {local for local, *_ in reads if uses[local] == 1}
 
     def element(index: tuple[int, ...], shape: tuple[int, ...], lanes: bool) -> str:
         if lanes:
@@ -243,11 +251,19 @@ def generate_kernel(
         lines = [DECORATOR, f"def {fname}({args}):", f'    """{text}"""']
         if lanes:
             lines.append("    for l in range(LANES):")
+        inline = {}
         for local, array, index, shape in reads:
             source = array if not shape else array + element(index, shape, lanes)
-            lines.append(f"{pad}{local} = {source}")
-        lines += [pad + a for a in assigned]
-        lines += [f"{pad}{a}{element(i, sh, lanes)} = {e}" for a, i, sh, e in writes]
+            if local in once:
+                inline[local] = source
+            else:
+                lines.append(f"{pad}{local} = {source}")
+
+        def read(text: str) -> str:
+            return _NAME.sub(lambda m: inline.get(m[0], m[0]), text) if inline else text
+
+        lines += [pad + read(a) for a in assigned]
+        lines += [f"{pad}{a}{element(i, sh, lanes)} = {read(e)}" for a, i, sh, e in writes]
         return "\n".join(lines) + "\n"
 
     args = ", ".join([a for a, _ in inputs] + [a for a, _ in outputs])
