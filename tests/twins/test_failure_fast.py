@@ -14,13 +14,15 @@ from trirotor.control.relaxed_hover import relaxed_hover
 from trirotor.simulation import simulate
 
 
-@pytest.mark.slow  # compiles a kernel module for the new law structure (90-180 s here)
+@pytest.mark.slow  # compiles a kernel module for the new law structure (~70 s here)
 def test_faulted_supervisor_numba_equals_jax(kernel_cache):
-    """The recovery's table is 2 x 2 here: the traced law grows with the table (8 x 4 takes
-    some 60 s to trace alone, docs/failure.md), its code does not."""
+    """The recovery's default 8 x 4 table, as the examples fly it. At rtol 1e-12: at the default
+    1e-8 both backends are some 4e-6 (of each state's range) from the tight solution after the
+    switch, and a step accepted on one and rejected on the other shows as a 1e-6 difference;
+    at 1e-12 they agree to 2e-10."""
     q = QuaternionModel(preset("quadrotor"))
     nominal = relaxed_hover(q)
-    recovery = recovery_hover(q, [1], rate_nodes=2, speed_nodes=2).controller
+    recovery = recovery_hover(q, [1]).controller
     sup = Supervisor(
         reference=nominal.controller.reference,
         nominal=nominal.controller,
@@ -29,8 +31,9 @@ def test_faulted_supervisor_numba_equals_jax(kernel_cache):
     )
     law = Faulted(sup, stopped_motors(4, [1], 0.5))
     x0 = nominal.equilibrium.quaternion_state
+    tight = {"rtol": 1e-12, "atol": 1e-14}
     runs = [
-        simulate(q, law, x0, (0.0, 0.6), saveat=61, rotor_margin=1e-12, backend=b)
+        simulate(q, law, x0, (0.0, 0.6), saveat=61, rotor_margin=1e-12, backend=b, **tight)
         for b in ("jax", "numba")
     ]
     assert [r.status for r in runs] == ["completed", "completed"]
