@@ -45,6 +45,25 @@ def pytest_configure(config: pytest.Config) -> None:
     enable_jax_cache()
 
 
+LOOP_CASE = {"name": "paper", "reaction": "physical", "rotor_drag": "absolute"}
+"""The case of an agreement matrix that the developer's loop keeps (``matrix`` marker)."""
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """A test marked ``matrix`` runs every case in the full suite, and in the developer's loop
+    (``-m "not slow"``) only its loop case: ``LOOP_CASE`` updated by the marker's keywords,
+    compared on the parameters the test has."""
+    for item in items:
+        marker = item.get_closest_marker("matrix")
+        if marker is None or not hasattr(item, "callspec"):
+            continue
+        loop = LOOP_CASE | marker.kwargs
+        params = item.callspec.params
+        if any(params[k] != v for k, v in loop.items() if k in params):
+            item.add_marker(pytest.mark.slow)
+
+
 def pytest_unconfigure(config: pytest.Config) -> None:
     if not hasattr(config, "workerinput"):
         shutil.rmtree(os.environ.pop(_RUN_FOLDER), ignore_errors=True)

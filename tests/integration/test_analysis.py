@@ -54,6 +54,7 @@ def relative_equilibria():
     }
 
 
+@pytest.mark.matrix
 @pytest.mark.parametrize("name", ["paper", "balanced"])
 @pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
 def test_closed_forms_equal_root_finder(name, reaction, rotor_drag, relative_equilibria):
@@ -124,6 +125,7 @@ def test_trirotor_theorem_1(relative_equilibria):
     assert balanced.verdict == "not LAS by any continuous time-invariant state feedback"
 
 
+@pytest.mark.matrix(seed=0)
 @pytest.mark.parametrize("seed", range(4))
 def test_theorem_2_random_three_input_layouts(seed):
     af = random_equilibrium_airframe(seed)

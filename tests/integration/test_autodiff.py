@@ -15,6 +15,7 @@ from trirotor import PRESETS, EulerModel, QuaternionModel, preset, quaternion_st
 from trirotor.control import Circle, SetPoint, Spiral, Switched
 
 
+@pytest.mark.matrix
 @pytest.mark.parametrize("name", sorted(PRESETS))
 @pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
 def test_f_and_g_are_exact(name, reaction, rotor_drag, rng):

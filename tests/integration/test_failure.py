@@ -138,6 +138,7 @@ def recovery_one(quad, quad_one):
     return recovery_hover(quad, [1], analysis=quad_one)
 
 
+@pytest.mark.slow  # the recovery design (recovery_one, ~15 s), and every test using it
 def test_recovery_design_stops_rotor_3_and_is_stable(quad_one, recovery_one):
     """Every frozen LQR of the table is stable; stopped rotors get no gain and no torque; the
     top node (spin psi_dot*, stopped rotors at rest) is the analysis' hover, found by another
@@ -158,6 +159,7 @@ def test_recovery_design_stops_rotor_3_and_is_stable(quad_one, recovery_one):
     np.testing.assert_allclose(np.asarray(c.brake), expected, rtol=1e-12)
 
 
+@pytest.mark.slow  # the recovery design (recovery_one, ~15 s)
 def test_frozen_hovers_balance_by_hand(recovery_one):
     """Each frozen hover (spin rho, stopped rotors at absolute speed sigma) by hand: level, the
     stopped rotors push k (sigma - rho)|sigma - rho| each, the working pair carries the rest
@@ -189,6 +191,7 @@ def test_frozen_hovers_balance_by_hand(recovery_one):
     np.testing.assert_allclose(u[..., [1, 3]], J_p * rho_dot[..., None] + D_p * s_w, rtol=1e-7)
 
 
+@pytest.mark.slow  # the recovery design (recovery_one, ~15 s)
 def test_scheduled_gains_stabilize_between_the_nodes(quad, recovery_one):
     """The interpolated gain K(p) stabilizes the frozen linearization at points the table does
     not hold: the geometric means of neighbouring spins, the midpoints of neighbouring speeds.
@@ -211,6 +214,7 @@ def test_scheduled_gains_stabilize_between_the_nodes(quad, recovery_one):
     assert worst < 0
 
 
+@pytest.mark.slow  # the recovery design (recovery_one, ~15 s)
 def test_fault_and_supervisor_laws(hover_lqr, recovery_one):
     """Nominal before t_f; rotor 1's torque zero (stopped) or held (stuck) from t_f; the
     recovery law from t_f + d; both times are jumps the steps land on."""
@@ -235,6 +239,7 @@ def test_fault_and_supervisor_laws(hover_lqr, recovery_one):
         stopped_motors(4, [5], 0.5)
 
 
+@pytest.mark.slow  # the recovery design (recovery_one, ~15 s)
 def test_recovery_law_holds_the_spinning_hover_near_it(quad, recovery_one):
     """From the two-rotor spinning hover displaced by 0.1 m and tilted by 0.05 rad, the recovery
     law on the full nonlinear model keeps the spin and holds position; rotors 2 and 4 never
@@ -292,6 +297,7 @@ def flights(example, quad, quad_one, hover_lqr, recovery_one):
     return example, hover_lqr, {(1,): recovery_one, (1, 3): pair}
 
 
+@pytest.mark.slow  # the recovery design (recovery_one, ~15 s)
 @pytest.mark.parametrize("failed", [(1,), (1, 3)])
 def test_recovery_from_the_nominal_hover(quad, flights, failed):
     """Issue 15's acceptance run: hovering, rotors ``failed`` stop at t_f = 1 s and the supervisor

@@ -134,6 +134,7 @@ def test_batch_equals_single_runs(h2_spiral, rng):
         np.testing.assert_array_equal(run.x, single.x)
 
 
+@pytest.mark.slow  # the second process compiles the module unless the run has (~45 s)
 def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_cache):
     """The second process of ``warming_up`` (reproduce starts it with the analyses) leaves
     the serial, batch and lanes kernels in the run's kernel cache, and a caller that leaves

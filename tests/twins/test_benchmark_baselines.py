@@ -53,6 +53,7 @@ def batched_F(model, xs, us):
     return jax.vmap(model.F)(xs, us)
 
 
+@pytest.mark.matrix
 @pytest.mark.parametrize(("name", "reaction", "rotor_drag"), CASES)
 def test_numpy_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
     af = preset(name)

@@ -46,6 +46,7 @@ def _perturbed(controller, index, rng, is_leaf):
     return jax.tree.unflatten(treedef, leaves)
 
 
+@pytest.mark.slow  # compiles a kernel module for the example's law (~25 s)
 def test_every_number_of_a_law_reaches_its_kernel(example, rng):
     """Each number of the law (every array leaf but the reference and the model, which are
     lowered apart) perturbed in turn: the kernel's u equals the JAX law's."""

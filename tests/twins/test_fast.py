@@ -42,6 +42,7 @@ RHS_CASES = [
 ]
 
 
+@pytest.mark.matrix
 @pytest.mark.parametrize(("name", "reaction", "rotor_drag"), RHS_CASES)
 def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
     from trirotor.simulation.fast import compile_model
@@ -63,6 +64,7 @@ def test_generated_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
             assert err <= 1e-12 * np.linalg.norm(ref[block]) + 1e-300, (block, fast, ref)
 
 
+@pytest.mark.matrix
 @pytest.mark.parametrize(("name", "reaction", "rotor_drag"), RHS_CASES)
 def test_position_terms_equal_autodiff_lie_derivatives(name, reaction, rotor_drag, rng):
     """acc, beta0 = L_f xi_ddot and alpha = L_g xi_ddot against jax.jvp / jacfwd of

@@ -30,6 +30,7 @@ from trirotor.model.rotation import rotation_matrix_from_euler, rotation_matrix_
 from trirotor.model.symbolic import derive_euler_model
 
 
+@pytest.mark.matrix
 @pytest.mark.parametrize("name", sorted(PRESETS))
 @pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
 def test_euler_and_quaternion_vector_fields_agree(name, reaction, rotor_drag, rng):
@@ -52,6 +53,7 @@ def test_euler_and_quaternion_vector_fields_agree(name, reaction, rotor_drag, rn
         )
 
 
+@pytest.mark.matrix
 @pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
 def test_symbolic_lagrangian_equals_numeric_trirotor(reaction, rotor_drag, rng):
     """Lagrange (sympy, Eq. 10-14) vs Newton-Euler (JAX) at 25 random states and inputs."""
@@ -71,6 +73,7 @@ def test_symbolic_lagrangian_equals_numeric_trirotor(reaction, rotor_drag, rng):
     assert worst < 1e-10
 
 
+@pytest.mark.slow  # sympy derives three more Lagrangian models (~15 s)
 def test_symbolic_twin_with_general_inertia_and_other_layouts(rng):
     """Full (non-diagonal) J_r and D_r on the trirotor, and the quadrotor/hexarotor layouts."""
     base = preset("paper")
@@ -90,6 +93,7 @@ def test_symbolic_twin_with_general_inertia_and_other_layouts(rng):
             assert np.linalg.norm(actual - expected) / np.linalg.norm(expected) < 1e-10
 
 
+@pytest.mark.matrix
 @pytest.mark.parametrize(("reaction", "rotor_drag"), CONVENTIONS)
 def test_closed_forms_balance_the_lagrangian_equations(reaction, rotor_drag):
     """The spinning hover of the closed forms (derived from the Newton-Euler program) zeroes
@@ -140,6 +144,7 @@ def test_euler_and_quaternion_trajectories_agree():
     assert np.abs(xq[:, 10:13]).max() > 5.0  # the body really turned
 
 
+@pytest.mark.slow  # sympy differentiates the Euler model with explicit time (~9 s)
 def test_lie_derivatives_match_sympy_with_explicit_time():
     """A forced pendulum with a time-varying output: every derivative exactly as sympy says."""
     x1, x2, t = sp.symbols("x1 x2 t")

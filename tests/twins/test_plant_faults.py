@@ -19,7 +19,8 @@ FAULTS = [LossOfEffectiveness(2, 0.23, 0.6), PropellerLost(1, 0.31)]
 TIMES = [0.23, 0.31]
 T1 = 0.4
 # One worker runs the module (xdist_group), so its four-run module fixture runs once (~15 s).
-pytestmark = pytest.mark.xdist_group("plant-faults")
+# slow: the module fixtures compile the faulted kernels and JAX's faulted solves (~60 s)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("plant-faults")]
 
 
 @pytest.fixture(scope="module")

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import imageio_ffmpeg
 import numpy as np
+import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -69,6 +70,7 @@ FORK_WARNING = "os.fork() was called"
 """JAX's at-fork hook warns with this (a forked multithreaded process may deadlock)."""
 
 
+@pytest.mark.slow  # a real movie in a subprocess that imports JAX (~9 s)
 def test_movie_export_does_not_fork_under_jax(tmp_path):
     """`trirotor animate` in a process where JAX's at-fork hook is installed: ffmpeg starts
     without the hook (no warning), while a control Popen with a preexec_fn afterwards does
