@@ -57,3 +57,16 @@ def test_bad_input_table_matches_the_catalogue():
     assert table in (ROOT / "README.md").read_text(), (
         f"README table is stale; it should be:\n{table}"
     )
+
+
+def test_every_test_the_docs_cite_exists():
+    """Each ``tests/....py::name`` in the README and docs/ names a test function of that file
+    (``name*``: at least one whose name starts so)."""
+    missing = []
+    for doc in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for path, name, glob in re.findall(r"(tests/[\w/]+\.py)::\s*(\w+)(\*?)", doc.read_text()):
+            file = ROOT / path
+            pattern = rf"^def {name}\w*\(" if glob else rf"^def {name}\("
+            if not (file.is_file() and re.search(pattern, file.read_text(), flags=re.M)):
+                missing.append(f"{doc.name}: {path}::{name}{glob}")
+    assert not missing, missing
