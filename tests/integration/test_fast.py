@@ -153,6 +153,42 @@ def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_
     assert left.returncode == -signal.SIGKILL
 
 
+_FIRST_RUN = """
+import json
+import numpy as np
+from trirotor import QuaternionModel, preset
+from trirotor.simulation import simulate
+from trirotor.simulation.fast import compile_model
+plant = QuaternionModel(preset("paper"))
+x0 = np.zeros(16)
+x0[6], x0[13:] = 1.0, 300.0
+run = simulate(plant, None, x0, (0.0, 0.01), saveat=2, solver="rk4", dt=1e-3, backend="numba")
+stats = compile_model(plant).module.simulate_one.stats
+print(json.dumps({"status": run.status, "misses": sum(stats.cache_misses.values()),
+                  "hits": sum(stats.cache_hits.values())}))
+"""
+
+
+@pytest.mark.slow  # two processes and one compile of the serial kernel (~30 s)
+def test_two_processes_compile_a_module_once(tmp_path):
+    """Two processes that first need the same kernels at the same time, from an empty cache:
+    one compiles them, the other waits on the module's lock and loads what it wrote."""
+    env = {**os.environ, "TRIROTOR_CACHE_DIR": str(tmp_path)}
+    procs = [
+        subprocess.Popen([sys.executable, "-c", _FIRST_RUN], env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]  # fmt: skip
+    reports = []
+    for proc in procs:
+        out, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err
+        reports.append(json.loads(out.strip().splitlines()[-1]))
+    assert [r["status"] for r in reports] == ["completed"] * 2
+    assert sorted(r["misses"] > 0 for r in reports) == [False, True], reports
+    assert all(r["hits"] >= 1 for r in reports if r["misses"] == 0), reports
+
+
 @pytest.mark.slow
 def test_second_process_loads_the_cached_kernels(kernel_cache):
     from trirotor.simulation.fast import warm_up

@@ -29,6 +29,7 @@ from typing import Any
 import numba
 import numpy as np
 import sympy as sp
+from filelock import FileLock
 
 from trirotor.model import parameters
 from trirotor.model.airframe import Airframe
@@ -249,6 +250,18 @@ class CompiledModel:
         out = np.empty(13 + self.n_rotors)
         self.rhs(np.asarray(x, dtype=np.float64), np.asarray(u, dtype=np.float64), p, out)
         return out
+
+    def run(self, entry: str, *args: Any) -> Any:
+        """``module.entry(*args)``, compiled first, if this process has not, under a lock on
+        the module's file: a second process that needs the same kernels at the same time (an
+        xdist or Dask worker beside this one) waits and loads them from the disk cache instead
+        of compiling them again."""
+        dispatcher = getattr(self.module, entry)
+        signature = tuple(dispatcher.typeof_pyval(a) for a in args)
+        if signature not in dispatcher.overloads:
+            with FileLock(self.path.with_suffix(".lock")):
+                dispatcher.compile(signature)  # from the disk cache if another process wrote it
+        return dispatcher(*args)
 
     def lower(self, controller: Any) -> LoweredController:
         """The law code and run-time vector cp of ``controller`` in this module (None: zero

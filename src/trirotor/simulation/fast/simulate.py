@@ -124,18 +124,21 @@ def run_batch(
         settings,
     )
     if lanes or (lanes is None and lockstep and N > 1 and not faulted):
-        kernels.module.simulate_lanes(
+        kernels.run(
+            "simulate_lanes",
             x0s, ps, kind, cps, method_args[0], method_args[1], settings, limits,
             out["t"], out["x"], out["u"], out["y"], out["r"], out["status"], out["count"],
             out["stats"],
         )  # fmt: skip
     elif N == 1:  # no thread pool: the serial kernel alone (compiled without parfors)
-        out["status"][0], out["count"][0] = kernels.module.simulate_one(
+        out["status"][0], out["count"][0] = kernels.run(
+            "simulate_one",
             x0s[0], ps[0], kind, cps[0], *method_args, limits[0],
             out["t"][0], out["x"][0], out["u"][0], out["y"][0], out["r"][0], out["stats"][0],
         )  # fmt: skip
     else:
-        kernels.module.simulate_batch(
+        kernels.run(
+            "simulate_batch",
             x0s, ps, kind, cps, *method_args, limits,
             out["t"], out["x"], out["u"], out["y"], out["r"], out["status"], out["count"],
             out["stats"],
