@@ -259,7 +259,9 @@ class CompiledModel:
         dispatcher = getattr(self.module, entry)
         signature = tuple(dispatcher.typeof_pyval(a) for a in args)
         if signature not in dispatcher.overloads:
-            with FileLock(self.path.with_suffix(".lock")):
+            shared = os.access(self.path.parent, os.W_OK)  # a read-only cache: nothing to share
+            lock = FileLock(self.path.with_suffix(".lock")) if shared else contextlib.nullcontext()
+            with lock:
                 dispatcher.compile(signature)  # from the disk cache if another process wrote it
         return dispatcher(*args)
 
