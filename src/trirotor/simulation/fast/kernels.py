@@ -1,8 +1,8 @@
 """Generate, cache on disk and import the numba kernel module of a vehicle model.
 
 A kernel module is the simulation template (:mod:`trirotor.simulation.fast.template`) followed by
-the
-sympy-generated ``rhs`` and ``position_terms`` of one rotor count and pair of conventions. It is
+the sympy-generated ``rhs``, ``position_terms`` and laws of one rotor count and pair of
+conventions. It is
 written once to the kernel cache, ``~/.cache/trirotor/kernels`` or ``$TRIROTOR_CACHE_DIR``, under
 a name carrying a hash of everything that generates it (the generator's sources, the template,
 the kernels it calls, the sympy and numba versions), and imported from there; numba's
@@ -252,16 +252,14 @@ class CompiledModel:
         return out
 
     def run(self, entry: str, *args: Any) -> Any:
-        """``module.entry(*args)``, compiled first, if this process has not, under a lock on
-        the module's file: a second process that needs the same kernels at the same time (an
-        xdist or Dask worker beside this one) waits and loads them from the disk cache instead
-        of compiling them again."""
+        """``module.entry(*args)``, compiled first under a lock on the module's file (unless the
+        cache is read-only): a process that needs the kernels another is compiling waits and
+        loads them from the disk cache."""
         dispatcher = getattr(self.module, entry)
         signature = tuple(dispatcher.typeof_pyval(a) for a in args)
         if signature not in dispatcher.overloads:
-            shared = os.access(self.path.parent, os.W_OK)  # a read-only cache: nothing to share
-            lock = FileLock(self.path.with_suffix(".lock")) if shared else contextlib.nullcontext()
-            with lock:
+            shared = os.access(self.path.parent, os.W_OK)
+            with FileLock(self.path.with_suffix(".lock")) if shared else contextlib.nullcontext():
                 dispatcher.compile(signature)  # from the disk cache if another process wrote it
         return dispatcher(*args)
 
@@ -339,8 +337,7 @@ def _import(path: Path, name: str) -> ModuleType:
 
     numba's cache records the module's name and imports it when it loads the machine code, so
     the name depends on the key only (the cache folder may move). The same kernels from a second
-    folder in one process are a second module object, which takes over the name.
-    """
+    folder in one process are a second module object, which takes over the name."""
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise ImportError(f"cannot import the kernel module {path}")
@@ -384,9 +381,7 @@ def compile_model(
 
     The module holds the built-in laws; ``controller``, if its structure is not one of them,
     selects a module that holds its law alone (generated once per structure). numba compiles
-    each kernel on its first call, or loads it from its disk cache; see :func:`warm_up` in
-    :mod:`trirotor.simulation.fast.simulate` to do that ahead of time.
-    """
+    each kernel on its first call (:meth:`CompiledModel.run`); :func:`warm_up` does it ahead."""
     from trirotor.simulation.fast.lowering import builtin_keys, law_key
 
     if isinstance(model, RotorcraftModel):
