@@ -2,12 +2,12 @@
 
 A kernel module is the simulation template (:mod:`trirotor.simulation.fast.template`) followed by
 the sympy-generated ``rhs``, ``position_terms`` and laws of one rotor count and pair of
-conventions. It is
-written once to the kernel cache, ``~/.cache/trirotor/kernels`` or ``$TRIROTOR_CACHE_DIR``, under
-a name carrying a hash of everything that generates it (the generator's sources, the template,
-the kernels it calls, the sympy and numba versions), and imported from there; numba's
-``cache=True`` then keeps the machine code beside it (``__pycache__``), so a later process loads
-instead of compiling. An existing file is never rewritten: numba's cache is keyed on its stamp.
+conventions. It is written once to the kernel cache, ``~/.cache/trirotor/kernels`` or
+``$TRIROTOR_CACHE_DIR``, under a name carrying a hash of everything that generates it (the
+generator's sources, the template, the kernels it calls, the sympy and numba versions), and
+imported from there; numba's ``cache=True`` then keeps the machine code beside it
+(``__pycache__``), so a later process loads instead of compiling. An existing file is never
+rewritten: numba's cache is keyed on its stamp.
 """
 
 from __future__ import annotations
