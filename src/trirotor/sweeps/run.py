@@ -137,16 +137,17 @@ def sweep(
         spec = load_spec(spec)
     plan = make_plan(spec)
     out = Path(out) if out is not None else Path(f"{spec.name}.zarr")
+    store: SweepStore | None = None
     if resume:
         store = SweepStore.resume(out, plan)
-        if store.done().all():
+        done = store.done().ravel()
+        if done.all():
             return open_sweep(out)
-        setup = _warm_up(plan)
     else:
         SweepStore.check_new(out)  # before the warm-up's compile
-        setup = _warm_up(plan)
-        store = SweepStore.create(out, plan, n_states=len(setup.x0))
-    chunks = [c for c, done in zip(plan.chunks(), store.done().ravel(), strict=True) if not done]
+        done = np.zeros(int(np.prod(plan.grid)), dtype=bool)
+    setup = _warm_up(plan)
+    chunks = [c for c, d in zip(plan.chunks(), done, strict=True) if not d]
     sizes = {c: int(np.prod([s.stop - s.start for s in plan.region(c)])) for c in chunks}
     base = None if plan.parameter_dims else setup
     runner = (
@@ -154,7 +155,9 @@ def sweep(
         if workers == 0
         else _on_dask(plan, chunks, base, scheduler, workers)
     )
-    with runner as (dashboard, results):
+    with runner as (dashboard, results):  # the chunks are running: the new store meanwhile
+        if store is None:
+            store = SweepStore.create(out, plan, n_states=len(setup.x0))
         bar = tqdm(
             total=plan.runs, initial=plan.runs - sum(sizes.values()), unit="run",
             desc=f"{spec.name} (dashboard {dashboard})", disable=not progress, smoothing=0.1,
