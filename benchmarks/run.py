@@ -30,6 +30,11 @@ def bench(out: Path, *, quick: bool = False) -> tuple[dict[str, Any], list[Path]
     return results, write_results(results, out)
 
 
+def _ratio(ours: float, other: float) -> str:
+    """``other`` against ``ours`` as the table's ratio column words it."""
+    return f"{other / ours:.2f}x slower" if other >= ours else f"{ours / other:.2f}x faster"
+
+
 def to_markdown(r: dict[str, Any]) -> str:
     """The benchmark table (the README quotes it)."""
     m = r["machine"]
@@ -79,6 +84,16 @@ def to_markdown(r: dict[str, Any]) -> str:
     lines += [
         f"| open loop (zero torque) | fast path (numba RK4) | | {us(o['fast']['time_per_step'])} | "
         f"{o['fast']['errors']['error']:.1e} | 1 |",
+        *(
+            f"| open loop (zero torque) | bare RK4 loop (no events, no saving), {label} | | "
+            f"{us(o['bare_rk4'][key])} | | "
+            f"{_ratio(o['fast']['time_per_step'], o['bare_rk4'][key])} |"
+            for key, label in (
+                ("fast_rhs", "the fast path's generated rhs"),
+                ("sympy_parametric", "sympy + CSE rhs, parameters read from a vector"),
+                ("sympy_folded", "sympy + CSE rhs, this airframe's numbers folded in"),
+            )
+        ),
         f"| open loop (zero torque) | MuJoCo RK4 (forces per step; bare mj_step "
         f"{us(o['mujoco']['bare_mj_step'])}) | | {us(o['mujoco']['time_per_step'])} | "
         f"{o['mujoco']['errors']['error']:.1e} | {o['speedup_vs_mujoco']:.0f}x slower |",
@@ -103,6 +118,14 @@ def to_markdown(r: dict[str, Any]) -> str:
         f"Open loop: {us(o['fast']['time_per_step'])} per step = ({o['fast']['wall_time']:.4f} s "
         f"for {o['fast']['steps']} steps - {o['fast']['one_step_call'] * 1e3:.2f} ms for one "
         f"step, the call's overhead) / {o['fast']['steps'] - 1}.",
+        f"Open loop against sympy + CSE (the same equations, written independently, compiled by "
+        f"numba; bare RK4 loops of {o['bare_rk4']['steps']} steps, alternated, best of "
+        f"{o['bare_rk4']['repeat']}, final states within {o['bare_rk4']['max_difference']:.1e} "
+        f"of each other): the generated rhs takes "
+        f"{o['bare_rk4']['fast_rhs'] / o['bare_rk4']['sympy_parametric']:.2f}x the time of the "
+        f"parametric one and {o['bare_rk4']['fast_rhs'] / o['bare_rk4']['sympy_folded']:.2f}x "
+        f"that of the folded one; the fast path's step, events and saving included, "
+        f"{o['fast']['time_per_step'] / o['bare_rk4']['sympy_folded']:.2f}x the folded one's.",
         f"Compile: first process {c['first_process']:.2f} s, second process (disk cache) "
         f"{c['second_process']:.2f} s.",
         f"Generated code: {fl['generated']['rhs']} flops per right-hand side, "

@@ -175,6 +175,35 @@ def fast_open_loop(
     }
 
 
+def bare_open_loop(budget: Budget) -> dict[str, Any]:
+    """Seconds per step of a bare RK4 loop (:func:`benchmarks.sympy_cse.bare_rk4_steps`) on the
+    open-loop case, zero torque: on the fast path's generated ``rhs`` and on the sympy-with-CSE
+    baselines, parametric (the airframe's numbers read from a vector, as the kernels read
+    theirs) and folded (this airframe's numbers substituted before CSE); with the largest
+    difference of their final states from the fast rhs's, relative to its largest entry."""
+    from benchmarks.sympy_cse import bare_rk4_steps, sympy_rhs
+    from trirotor.simulation.fast import compile_model
+
+    plant, x0, _ = open_loop_case("paper")
+    kernels = compile_model(plant)
+    u = np.zeros(plant.n_inputs)
+    timing = {"dt": budget.dt, "steps": 15_000, "repeat": 20 if not budget.quick else 3}
+    rhs = {"fast_rhs": (kernels.rhs, kernels.parameters(plant.airframe))}
+    for folded in (False, True):
+        rhs["sympy_folded" if folded else "sympy_parametric"] = sympy_rhs(
+            plant.airframe, folded=folded, reaction=plant.reaction, rotor_drag=plant.rotor_drag
+        )
+    steps = bare_rk4_steps(rhs, x0, u, **timing)
+    x_fast = steps["fast_rhs"][1]
+    return {
+        **timing,
+        **{name: per for name, (per, _) in steps.items()},
+        "max_difference": max(
+            float(np.max(np.abs(x - x_fast)) / np.max(np.abs(x_fast))) for _, x in steps.values()
+        ),
+    }
+
+
 def mujoco_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) -> dict[str, Any]:
     """MuJoCo RK4 on the same open-loop case (zero torque), forces applied each step."""
     from benchmarks.mujoco_baseline import MujocoVehicle
@@ -462,7 +491,11 @@ def run_benchmarks(*, quick: bool = False, cache: Path | None = None) -> dict[st
             "speedup_vs_numpy_rk4": numpy_rk4["wall_time"] / fast["wall_time"],
             "speedup_vs_jax_rk4": jax_rk4["wall_time"] / fast["wall_time"],
         }
-    results["open_loop"] = {"fast": fast_open_loop(budget), "mujoco": mujoco_open_loop(budget)}
+    results["open_loop"] = {
+        "fast": fast_open_loop(budget),
+        "bare_rk4": bare_open_loop(budget),
+        "mujoco": mujoco_open_loop(budget),
+    }
     results["open_loop"]["speedup_vs_mujoco"] = (
         results["open_loop"]["mujoco"]["time_per_step"]
         / results["open_loop"]["fast"]["time_per_step"]

@@ -33,6 +33,7 @@ from benchmarks.open_loop import (
     open_loop_case,
     open_loop_reference,
 )
+from benchmarks.sympy_cse import sympy_rhs
 from tests.helpers import CONVENTIONS, random_states
 from trirotor import PRESETS, QuaternionModel, preset
 from trirotor.control.references import Circle, SetPoint, Spiral, Switched
@@ -70,6 +71,24 @@ def test_numpy_rhs_equals_quaternion_model(name, reaction, rotor_drag, rng):
     np.testing.assert_array_equal(g[:10], 0.0)
     scale = np.abs(expected[0]).max()
     np.testing.assert_allclose(f + g @ us[0], expected[0], rtol=1e-12, atol=1e-14 * scale)
+
+
+@pytest.mark.matrix
+@pytest.mark.parametrize("folded", [False, True], ids=["parametric", "folded"])
+@pytest.mark.parametrize(("name", "reaction", "rotor_drag"), CASES)
+def test_sympy_cse_rhs_equals_quaternion_model(name, reaction, rotor_drag, folded, rng):
+    """The open-loop baseline of the benchmark (benchmarks.sympy_cse), as the source numba
+    compiles, run as Python: parameters read from a vector or this airframe's numbers folded."""
+    af = preset(name)
+    model = QuaternionModel(af, reaction=reaction, rotor_drag=rotor_drag)
+    rhs, p = sympy_rhs(af, folded=folded, compiled=False, reaction=reaction, rotor_drag=rotor_drag)
+    xs = random_states(rng, af, 8)
+    us = rng.normal(size=(8, af.n_rotors)) * 5e3 * float(af.rotor_drags.max())
+    expected = np.asarray(batched_F(model, jnp.asarray(xs), jnp.asarray(us)))
+    got = np.empty_like(expected)
+    for i in range(len(xs)):
+        rhs(xs[i], us[i], p, got[i])
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
 
 
 def test_rotation_matrix_is_that_of_the_normalised_quaternion(rng):
