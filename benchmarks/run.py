@@ -119,9 +119,10 @@ def to_markdown(r: dict[str, Any]) -> str:
         f"for {o['fast']['steps']} steps - {o['fast']['one_step_call'] * 1e3:.2f} ms for one "
         f"step, the call's overhead) / {o['fast']['steps'] - 1}.",
         f"Open loop against sympy + CSE (the same equations, written independently, compiled by "
-        f"numba; bare RK4 loops of {o['bare_rk4']['steps']} steps, alternated, best of "
-        f"{o['bare_rk4']['repeat']}, final states within {o['bare_rk4']['max_difference']:.1e} "
-        f"of each other): the generated rhs takes "
+        f"numba; bare RK4 loops of {o['bare_rk4']['steps']} steps, best of "
+        f"{o['bare_rk4']['rounds']} rounds that alternate them with the fast path's runs, final "
+        f"states within {o['bare_rk4']['max_difference']:.1e} of each other): the generated rhs "
+        f"takes "
         f"{o['bare_rk4']['fast_rhs'] / o['bare_rk4']['sympy_parametric']:.2f}x the time of the "
         f"parametric one and {o['bare_rk4']['fast_rhs'] / o['bare_rk4']['sympy_folded']:.2f}x "
         f"that of the folded one; the fast path's step, events and saving included, "

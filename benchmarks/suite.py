@@ -24,6 +24,7 @@ the files are :mod:`benchmarks.run`'s.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import platform
@@ -134,74 +135,78 @@ def fast_adaptive(
 
 def fast_open_loop(
     budget: Budget, duration: float = 1.0, n_save: int = 11, timed: float = 15.0
-) -> dict[str, Any]:
-    """The fast path's RK4 on the open-loop case (zero torque): its error over ``duration``,
-    its time per step from a ``timed``-second run less a one-step run, over the steps between
-    them (so the per-call overhead of ``simulate``, about half a millisecond, reported apart,
-    does not count as stepping; the rotors spin down meanwhile, so the rotor-floor event is set
-    below where they get to)."""
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The fast path's RK4 on the open-loop case (zero torque), and bare RK4 loops beside it.
+
+    The fast path: its error over ``duration``, its time per step from a ``timed``-second run
+    less a one-step run, over the steps between them (so the per-call overhead of ``simulate``,
+    reported apart, does not count as stepping; the rotors spin down meanwhile, so the
+    rotor-floor event is set below where they get to). The bare loops
+    (:func:`benchmarks.sympy_cse.rk4_loop`, the same steps, no events, limits or saving): on the
+    fast path's generated ``rhs`` and on the sympy-with-CSE baselines, parametric (the
+    airframe's numbers read from a vector, as the kernels read theirs) and folded (this
+    airframe's numbers substituted before CSE), with the largest difference of their final
+    states from the fast rhs's, relative to its largest entry. Every timing is the best of
+    rounds in which all of them run in turn (the machine's speed drifts within minutes).
+    """
+    from benchmarks.sympy_cse import rk4_loop, sympy_rhs
+    from trirotor.simulation.fast import compile_model
+
     plant, x0, _ = open_loop_case("paper")
     ts = np.linspace(0.0, duration, n_save)
     _, x_ref = open_loop_reference("paper", True, duration, n_save, zero_torque=True)
 
     def run(t1: float, saveat: Any, rotor_margin: float = 0.01):
-        return simulate(
-            plant,
-            None,
-            x0,
-            (0.0, t1),
-            saveat=saveat,
-            solver="rk4",
-            dt=budget.dt,
-            backend="numba",
-            rotor_margin=rotor_margin,
-        )
+        return simulate(plant, None, x0, (0.0, t1), saveat=saveat, solver="rk4", dt=budget.dt,
+                        backend="numba", rotor_margin=rotor_margin)  # fmt: skip
 
     traj = run(duration, ts)
-    repeat = max(budget.repeat, 3)
-    wall, long = _best_of(repeat, lambda: run(timed, 2, rotor_margin=1e-12))
-    call, _ = _best_of(repeat, lambda: run(budget.dt, 2, rotor_margin=1e-12))
-    if long.status != "completed":
-        raise RuntimeError(f"open-loop timing run stopped: {long.message}")
     steps = fixed_step_count(0.0, timed, budget.dt)
-    return {
+    kernels = compile_model(plant)
+    bare = {"fast_rhs": (kernels.rhs, kernels.parameters(plant.airframe))}
+    for folded in (False, True):
+        bare["sympy_folded" if folded else "sympy_parametric"] = sympy_rhs(
+            plant.airframe, folded=folded, reaction=plant.reaction, rotor_drag=plant.rotor_drag
+        )
+    x, u = np.asarray(x0, dtype=np.float64), np.zeros(plant.n_inputs)
+    loops = {
+        name: functools.partial(rk4_loop(f), x, u, p, budget.dt) for name, (f, p) in bare.items()
+    }
+    cases = {
+        "long": lambda: run(timed, 2, rotor_margin=1e-12),
+        "call": lambda: run(budget.dt, 2, rotor_margin=1e-12),
+        **{name: functools.partial(loop, steps) for name, loop in loops.items()},
+    }
+    for loop in loops.values():
+        loop(1)  # compiled before the timings
+    best, last = dict.fromkeys(cases, math.inf), {}
+    rounds = 3 if budget.quick else 20
+    for _ in range(rounds):
+        for name, case in cases.items():
+            start = time.perf_counter()
+            last[name] = case()
+            best[name] = min(best[name], time.perf_counter() - start)
+    if last["long"].status != "completed":
+        raise RuntimeError(f"open-loop timing run stopped: {last['long'].message}")
+    x_fast = last["fast_rhs"]
+    fast = {
         "duration": duration,
         "timed_duration": timed,
         "steps": steps,
-        "wall_time": wall,
-        "one_step_call": call,
-        "time_per_step": (wall - call) / (steps - 1),
+        "wall_time": best["long"],
+        "one_step_call": best["call"],
+        "time_per_step": (best["long"] - best["call"]) / (steps - 1),
         "errors": measure.state_errors(traj.x[:n_save], x_ref),
     }
-
-
-def bare_open_loop(budget: Budget) -> dict[str, Any]:
-    """Seconds per step of a bare RK4 loop (:func:`benchmarks.sympy_cse.bare_rk4_steps`) on the
-    open-loop case, zero torque: on the fast path's generated ``rhs`` and on the sympy-with-CSE
-    baselines, parametric (the airframe's numbers read from a vector, as the kernels read
-    theirs) and folded (this airframe's numbers substituted before CSE); with the largest
-    difference of their final states from the fast rhs's, relative to its largest entry."""
-    from benchmarks.sympy_cse import bare_rk4_steps, sympy_rhs
-    from trirotor.simulation.fast import compile_model
-
-    plant, x0, _ = open_loop_case("paper")
-    kernels = compile_model(plant)
-    u = np.zeros(plant.n_inputs)
-    timing = {"dt": budget.dt, "steps": 15_000, "repeat": 20 if not budget.quick else 3}
-    rhs = {"fast_rhs": (kernels.rhs, kernels.parameters(plant.airframe))}
-    for folded in (False, True):
-        rhs["sympy_folded" if folded else "sympy_parametric"] = sympy_rhs(
-            plant.airframe, folded=folded, reaction=plant.reaction, rotor_drag=plant.rotor_drag
-        )
-    steps = bare_rk4_steps(rhs, x0, u, **timing)
-    x_fast = steps["fast_rhs"][1]
-    return {
-        **timing,
-        **{name: per for name, (per, _) in steps.items()},
+    loops_out = {
+        "steps": steps,
+        "rounds": rounds,
+        **{name: best[name] / steps for name in bare},
         "max_difference": max(
-            float(np.max(np.abs(x - x_fast)) / np.max(np.abs(x_fast))) for _, x in steps.values()
+            float(np.max(np.abs(last[name] - x_fast)) / np.max(np.abs(x_fast))) for name in bare
         ),
     }
+    return fast, loops_out
 
 
 def mujoco_open_loop(budget: Budget, duration: float = 1.0, n_save: int = 11) -> dict[str, Any]:
@@ -491,11 +496,8 @@ def run_benchmarks(*, quick: bool = False, cache: Path | None = None) -> dict[st
             "speedup_vs_numpy_rk4": numpy_rk4["wall_time"] / fast["wall_time"],
             "speedup_vs_jax_rk4": jax_rk4["wall_time"] / fast["wall_time"],
         }
-    results["open_loop"] = {
-        "fast": fast_open_loop(budget),
-        "bare_rk4": bare_open_loop(budget),
-        "mujoco": mujoco_open_loop(budget),
-    }
+    fast, bare = fast_open_loop(budget)
+    results["open_loop"] = {"fast": fast, "bare_rk4": bare, "mujoco": mujoco_open_loop(budget)}
     results["open_loop"]["speedup_vs_mujoco"] = (
         results["open_loop"]["mujoco"]["time_per_step"]
         / results["open_loop"]["fast"]["time_per_step"]

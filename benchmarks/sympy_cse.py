@@ -10,14 +10,13 @@ common subexpressions eliminated by ``sympy.cse`` and are printed as a scalar fu
 - ``folded``: this airframe's numbers substituted before CSE, so that its zero and repeated
   entries (a diagonal inertia, symmetric rotors) fold away; one compile per airframe.
 
-:func:`bare_rk4_steps` times a plain RK4 loop on any such ``rhs`` (the fast path's own included),
-without events, limits or saving, which is the loop a user of this baseline writes.
+:func:`rk4_loop` is a plain RK4 loop on any such ``rhs`` (the fast path's own included), without
+events, limits or saving: the loop a user of this baseline writes.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -28,7 +27,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from trirotor.model.airframe import Airframe
 
-__all__ = ["bare_rk4_steps", "rhs_source", "sympy_rhs"]
+__all__ = ["rhs_source", "rk4_loop", "sympy_rhs"]
 
 _SYM3 = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
@@ -141,7 +140,10 @@ def sympy_rhs(
     return (njit(error_model="numpy")(rhs) if compiled else rhs), p
 
 
-def _rk4_loop(rhs: Callable[..., None]) -> Callable[..., np.ndarray]:
+def rk4_loop(rhs: Callable[..., None]) -> Callable[..., np.ndarray]:
+    """``loop(x0, u, p, dt, steps)``: the final state of ``steps`` plain RK4 steps of ``rhs`` at
+    constant torques u (numba; compiled on its first call)."""
+
     @njit(error_model="numpy")
     def loop(x0, u, p, dt, steps):  # pragma: no cover (numba)
         x = x0.copy()
@@ -163,24 +165,3 @@ def _rk4_loop(rhs: Callable[..., None]) -> Callable[..., np.ndarray]:
         return x
 
     return loop
-
-
-def bare_rk4_steps(
-    cases: dict[str, tuple[Callable[..., None], np.ndarray]], x0: np.ndarray, u: np.ndarray, *,
-    dt: float = 1e-3, steps: int = 15_000, repeat: int = 20,
-) -> dict[str, tuple[float, np.ndarray]]:  # fmt: skip
-    """{name: (seconds per RK4 step, the final state)} of a bare RK4 loop on each case's
-    ``(rhs, p)``: ``repeat`` rounds of ``steps`` steps, the cases alternated within a round (the
-    machine's speed drifts), best of the rounds for each."""
-    x0, u = np.asarray(x0, dtype=np.float64), np.asarray(u, dtype=np.float64)
-    loops = {name: _rk4_loop(rhs) for name, (rhs, _) in cases.items()}
-    for name, loop in loops.items():
-        loop(x0, u, cases[name][1], dt, 1)  # compiled before the timing
-    best = dict.fromkeys(cases, math.inf)
-    final = {}
-    for _ in range(repeat):
-        for name, loop in loops.items():
-            start = time.perf_counter()
-            final[name] = loop(x0, u, cases[name][1], dt, steps)
-            best[name] = min(best[name], time.perf_counter() - start)
-    return {name: (best[name] / steps, final[name]) for name in cases}
