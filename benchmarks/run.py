@@ -126,6 +126,8 @@ def to_markdown(r: dict[str, Any]) -> str:
         f"{o['bare_rk4']['fast_rhs'] / o['bare_rk4']['sympy_parametric']:.2f}x the time of the "
         f"parametric one and {o['bare_rk4']['fast_rhs'] / o['bare_rk4']['sympy_folded']:.2f}x "
         f"that of the folded one; the fast path's step, events and saving included, "
+        f"{o['fast']['time_per_step'] / o['bare_rk4']['sympy_parametric']:.2f}x the parametric "
+        f"one's (target 1.3x, docs/fast.md) and "
         f"{o['fast']['time_per_step'] / o['bare_rk4']['sympy_folded']:.2f}x the folded one's.",
         f"Compile: first process {c['first_process']:.2f} s, second process (disk cache) "
         f"{c['second_process']:.2f} s.",
