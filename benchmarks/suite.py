@@ -169,16 +169,15 @@ def fast_open_loop(
             plant.airframe, folded=folded, reaction=plant.reaction, rotor_drag=plant.rotor_drag
         )
     x, u = np.asarray(x0, dtype=np.float64), np.zeros(plant.n_inputs)
-    loops = {
-        name: functools.partial(rk4_loop(f), x, u, p, budget.dt) for name, (f, p) in bare.items()
-    }
+    loops = {name: (rk4_loop(f), p) for name, (f, p) in bare.items()}
+    for loop, p in loops.values():
+        loop(x, u, p, budget.dt, 1)  # compiled before the timings
     cases = {
         "long": lambda: run(timed, 2, rotor_margin=1e-12),
         "call": lambda: run(budget.dt, 2, rotor_margin=1e-12),
-        **{name: functools.partial(loop, steps) for name, loop in loops.items()},
-    }
-    for loop in loops.values():
-        loop(1)  # compiled before the timings
+        **{name: functools.partial(loop, x, u, p, budget.dt, steps)
+           for name, (loop, p) in loops.items()},
+    }  # fmt: skip
     best, last = dict.fromkeys(cases, math.inf), {}
     rounds = 3 if budget.quick else 20
     for _ in range(rounds):
@@ -496,8 +495,10 @@ def run_benchmarks(*, quick: bool = False, cache: Path | None = None) -> dict[st
             "speedup_vs_numpy_rk4": numpy_rk4["wall_time"] / fast["wall_time"],
             "speedup_vs_jax_rk4": jax_rk4["wall_time"] / fast["wall_time"],
         }
-    fast, bare = fast_open_loop(budget)
-    results["open_loop"] = {"fast": fast, "bare_rk4": bare, "mujoco": mujoco_open_loop(budget)}
+    open_fast, open_bare = fast_open_loop(budget)
+    results["open_loop"] = {
+        "fast": open_fast, "bare_rk4": open_bare, "mujoco": mujoco_open_loop(budget)
+    }  # fmt: skip
     results["open_loop"]["speedup_vs_mujoco"] = (
         results["open_loop"]["mujoco"]["time_per_step"]
         / results["open_loop"]["fast"]["time_per_step"]
