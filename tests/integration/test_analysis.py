@@ -190,19 +190,70 @@ def test_relative_degree_alpha_singular_set_and_zero_dynamics(relative_equilibri
 
 
 @pytest.mark.slow
-def test_closed_loop_jacobian_equals_differences_of_the_output_zeroing_loop(relative_equilibria):
-    """A_cl (implicit-function form) against central differences of z -> F(z, -alpha^-1 beta)."""
-    import equinox as eqx
+@pytest.mark.parametrize("name", ["paper", "balanced"])
+def test_linear_output_structure_equals_the_lie_derivatives(name, relative_equilibria):
+    """Relative degree, alpha and the tangent space of Z* = {sigma = 0} from matrix powers of
+    the yaw-free linearization (C A^k, C A^(r-1) B) against the Lie derivatives of the same
+    output traced through the nonlinear model: a mixed output (e_z, v_x, phi, Omega_1) of
+    degrees (3, 2, 2, 1) and the position output.
 
-    from trirotor.analysis.zero_dynamics import zero_dynamics_jacobian
+    The rows themselves may differ: in the yaw-free frame L_g L_f e_x = e_y d psi_dot/dx g
+    vanishes only where e = 0 (psi_ddot sees the torques), so d(L_f^2 e_x)/dx has a column along
+    e_y that C A^2 lacks. For the position output the row of e_y cancels it, and both span the
+    same space; e_x alone has no relative degree near x0 (2 where e_y != 0), so the mixed output
+    takes e_z, whose degree 3 holds everywhere."""
+    from trirotor.analysis.zero_dynamics import linear_decoupling, linear_relative_degree
+    from trirotor.model.airframe import unnamed
+    from trirotor.model.lie import decoupling, relative_degree
+    from trirotor.model.reduced import YawReducedModel
+
+    eq = relative_equilibria[(name, "physical", "absolute")]
+    model = EulerModel(preset(name))
+    reduced = unnamed(YawReducedModel(model))
+    x = jnp.asarray(eq.reduced_state)
+    lin = yaw_free_linearization(model, eq)
+    for rows, expected in (([2, 3, 6, 11], (3, 2, 2, 1)), ([0, 1, 2], (3, 3, 3))):
+        C = np.eye(lin.A.shape[0])[rows]
+        h = lambda t, z, rows=rows: z[jnp.array(rows)]  # noqa: E731
+        degrees = linear_relative_degree(lin.A, lin.B, C)
+        assert degrees == relative_degree(h, reduced.f, reduced.g, 0.0, x) == expected
+        dsigma, _, alpha = linear_decoupling(lin.A, lin.B, C, degrees)
+        dec = decoupling(h, reduced.f, reduced.g, degrees)
+        np.testing.assert_allclose(alpha, dec.alpha(0.0, x), rtol=1e-10, atol=0)
+        chains = np.asarray(jax.jacfwd(lambda z, dec=dec: dec.chains(0.0, z))(x))
+        np.testing.assert_allclose(
+            _null_projector(dsigma, x), _null_projector(chains, x), atol=1e-9
+        )
+
+
+def _null_projector(rows: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Orthogonal projector onto the kernel of ``rows`` in the states scaled by max(|x|, 1)."""
+    scaled = rows * np.maximum(np.abs(x), 1.0)[None, :]
+    scaled = scaled / np.linalg.norm(scaled, axis=1, keepdims=True)
+    _, _, Vt = np.linalg.svd(scaled)
+    N = Vt[len(rows) :].T
+    return N @ N.T
+
+
+@pytest.mark.slow
+def test_closed_loop_jacobian_equals_differences_of_the_output_zeroing_loop(relative_equilibria):
+    """The zero dynamics of the yaw-free linearization (Isidori's linear route) against central
+    differences of the nonlinear output-zeroing loop z -> F(z, -alpha(z)^-1 beta(z)), alpha and
+    beta from the Lie derivatives of the position output: its Jacobian A_cl maps T Z* as
+    A_cl N = N A_zd. Off T Z* the linear and nonlinear loops differ, as L_g L_f e vanishes only
+    where e = 0 in the yaw-free frame (test_linear_output_structure_equals_the_lie_derivatives)."""
+    from trirotor.analysis.controllability import yaw_free_linearization
+    from trirotor.analysis.zero_dynamics import linear_zero_dynamics
     from trirotor.model.airframe import unnamed
     from trirotor.model.lie import decoupling
     from trirotor.model.reduced import YawReducedModel
 
     eq = relative_equilibria[("paper", "physical", "absolute")]
-    reduced = unnamed(YawReducedModel(EulerModel(preset("paper"))))
+    model = EulerModel(preset("paper"))
+    reduced = unnamed(YawReducedModel(model))
     x = np.asarray(eq.reduced_state)
-    _, _, A_cl, _ = eqx.filter_jit(zero_dynamics_jacobian)(reduced, jnp.asarray(x), (3, 3, 3))
+    lin = yaw_free_linearization(model, eq)
+    linear = linear_zero_dynamics(lin.A, lin.B, np.eye(3, len(x)), x, (3, 3, 3))
     dec = decoupling(lambda t, z: z[0:3], reduced.f, reduced.g, (3, 3, 3))
     loop = jax.jit(lambda z: reduced.F(z, jnp.linalg.solve(dec.alpha(0.0, z), -dec.beta(0.0, z))))
     columns = []
@@ -211,9 +262,9 @@ def test_closed_loop_jacobian_equals_differences_of_the_output_zeroing_loop(rela
         e = np.zeros_like(x)
         e[i] = h
         columns.append((np.asarray(loop(x + e)) - np.asarray(loop(x - e))) / (2 * h))
-    differences = np.stack(columns, axis=1)
+    differences = np.stack(columns, axis=1) @ linear.N
     scale = np.abs(differences).max()
-    np.testing.assert_allclose(np.asarray(A_cl), differences, rtol=0, atol=1e-6 * scale)
+    np.testing.assert_allclose(linear.N @ linear.A_zd, differences, rtol=0, atol=1e-6 * scale)
 
 
 @pytest.mark.slow

@@ -1,7 +1,8 @@
 """Relative degree and zero dynamics over body drag d_r from 1e-6 to 1e-1 (spin rates from 1 to
 5e4 rad/s), against an independent criterion: the invariant zeros of the yaw-free linearization
-(finite generalized eigenvalues of the Rosenbrock pencil), which for a square output of vector
-relative degree with invertible alpha are the zero-dynamics eigenvalues."""
+(finite generalized eigenvalues of the Rosenbrock pencil, by QZ), which for a square output of
+vector relative degree with invertible alpha are the zero-dynamics eigenvalues. The library
+projects onto T Z* instead (:func:`trirotor.analysis.zero_dynamics.linear_zero_dynamics`)."""
 
 from __future__ import annotations
 
@@ -65,6 +66,7 @@ def test_zero_dynamics_stability_agrees_with_the_invariant_zeros(d_r):
     """Below d_r = 1e-4 the projection in unscaled states gave max Re -0.014 (stable) where the
     zeros are at +0.0156 (d_r = 1.26e-5), and +61 at 1e-6."""
     zd, zeros = _analysis(d_r)
-    # measured: 4 digits or more for d_r >= 1e-5, 0.4 % at 1e-6 (both near their round-off)
-    assert zd.max_real_part == pytest.approx(float(zeros.real.max()), rel=1e-2, abs=1e-6)
+    # measured: 1.4e-8 relative at d_r = 1e-6, below 1e-9 for d_r >= 1e-5 (the least-squares
+    # route of linear_zero_dynamics; the nonlinear projection it replaced was 0.4 % off at 1e-6)
+    assert zd.max_real_part == pytest.approx(float(zeros.real.max()), rel=1e-6)
     assert zd.stable == bool(zeros.real.max() < 0)

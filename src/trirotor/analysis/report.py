@@ -7,7 +7,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import jax.numpy as jnp
 import numpy as np
 
 from trirotor.analysis.controllability import (
@@ -23,14 +22,13 @@ from trirotor.analysis.equilibria import (
 from trirotor.analysis.stabilizability import StabilizabilityVerdict, stabilizability
 from trirotor.analysis.zero_dynamics import (
     ZeroDynamics,
-    position_decoupling,
-    position_relative_degree,
+    linear_decoupling,
+    linear_relative_degree,
     zero_dynamics,
 )
 from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions, Reaction, RotorDrag
 from trirotor.model.dynamics import EulerModel, QuaternionModel
-from trirotor.model.reduced import YawReducedModel
 
 if TYPE_CHECKING:
     from trirotor.analysis import closed_forms
@@ -183,26 +181,26 @@ def _numeric_analyses(model: EulerModel) -> AnalysisReport:
     eq = find_equilibrium(model)
     rel = find_relative_equilibrium(model)
     verdict = stabilizability(model, equilibrium=eq)
-    ctrb = controllability(yaw_free_linearization(model, rel)) if rel.exists else None
+    lin = yaw_free_linearization(model, rel) if rel.exists else None
+    ctrb = None if lin is None else controllability(lin)
     degrees = alpha_rank = zd = None
     singular_set = "not computed (no relative equilibrium)"
-    if rel.exists:  # the output structure on the yaw-free model, where the zero dynamics live
-        reduced = YawReducedModel(model)
-        x = jnp.asarray(rel.reduced_state)
-        degrees = position_relative_degree(reduced, x)
+    if lin is not None:  # the output structure on the yaw-free model, where the zero dynamics live
+        C = np.eye(3, lin.A.shape[0])  # the position output e: the first three states
+        degrees = linear_relative_degree(lin.A, lin.B, C)
         if degrees == (3, 3, 3) and airframe.n_rotors == 3:
             singular_set = (
                 "alpha = R A diag(2 k_i |Omega_i|) J_Omega / m with J_Omega invertible: "
                 "singular exactly where some rotor speed Omega_i = 0"
             )
             zd = zero_dynamics(model, rel, degrees=degrees)
-            alpha = zd.alpha  # computed with the zero dynamics' Jacobian
+            alpha = zd.alpha
         else:
             singular_set = (
                 f"relative degree {degrees} with {airframe.n_rotors} inputs: the position output "
                 "is not a square decoupled output here; zero dynamics not computed"
             )
-            alpha = np.asarray(position_decoupling(reduced, x, degrees).alpha(0.0, x))
+            alpha = linear_decoupling(lin.A, lin.B, C, degrees)[2]
         alpha_rank = int(np.linalg.matrix_rank(alpha))
     return AnalysisReport(
         airframe=airframe,

@@ -7,40 +7,41 @@ yaw enters only through its rate). They are computed on the yaw-free model, wher
 hover is an equilibrium: with u* = -alpha^-1 beta the closed loop leaves the zero-output manifold
 Z* = {sigma = 0} invariant, and its Jacobian restricted to the tangent space of Z* (the kernel of
 d sigma) is the linearized zero dynamics. psi adds one structural zero eigenvalue.
+
+At an equilibrium that Jacobian is linear algebra on the yaw-free linearization (A, B), which
+the controllability analysis computes anyway (:func:`linear_zero_dynamics`): no Lie derivative
+is traced or compiled for it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from trirotor.analysis.controllability import yaw_free_linearization
 from trirotor.analysis.equilibria import Equilibrium, euler_model_at
-from trirotor.model.airframe import Airframe, unnamed
+from trirotor.model.airframe import Airframe
 from trirotor.model.dynamics import EulerModel, QuaternionModel
-from trirotor.model.lie import (
-    Decoupling,
-    decoupling,
-    decoupling_terms,
-    lie_derivative,
-    lie_derivatives,
-    relative_degree,
-)
+from trirotor.model.lie import Decoupling, decoupling, relative_degree
 from trirotor.model.reduced import YawReducedModel
 
 __all__ = [
     "MAP_PARAMETERS",
+    "LinearZeroDynamics",
     "ZeroDynamics",
     "ZeroDynamicsMap",
     "alpha_singular_rotors",
+    "linear_decoupling",
+    "linear_relative_degree",
+    "linear_zero_dynamics",
     "position_decoupling",
     "position_relative_degree",
     "zero_dynamics",
-    "zero_dynamics_jacobian",
     "zero_dynamics_map",
 ]
 
@@ -87,7 +88,7 @@ class ZeroDynamics:
     """The decoupling matrix at the point (yaw-free model; the Euler model's at psi = 0)."""
     alpha_singular_values: np.ndarray
     invariance_defect: float
-    """|A_cl N - N A_zd| / |A_cl|: how exactly T Z* is invariant (a self-check, ~1e-12)."""
+    """How exactly T Z* is invariant (:class:`LinearZeroDynamics`; a self-check, ~1e-12)."""
 
     @property
     def max_real_part(self) -> float:
@@ -100,47 +101,92 @@ class ZeroDynamics:
         return self.max_real_part < 0
 
 
-def zero_dynamics_jacobian(
-    reduced: YawReducedModel, x: jax.Array, degrees: tuple[int, ...]
-) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
-    """(A_zd, alpha, A_cl, N) at x, N a basis of T Z*; JAX-traceable (vmaps).
+def linear_relative_degree(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, *, max_order: int = 6, tol: float = 1e-10
+) -> tuple[int, ...]:
+    """Relative degree of each output of the linear system (A, B, C): r_i is the first k with
+    C_i A^(k-1) B != 0, a row counting as zero below ``tol`` times the norm of
+    |C_i A^(k-1)| |B| (elementwise absolute values; the criterion of
+    :func:`trirotor.model.lie.relative_degree`, invariant under scalings of states and time).
 
-    The projection runs in the scaled states x / s (:func:`state_scales`) with the rows of
-    d sigma / dx normalised, and N is orthonormal there: at a fast spin (|psi_dot| ~ 1e4 rad/s,
-    |A_cl| ~ 1e14) the unscaled projection lost the slow zero-dynamics eigenvalues (0.01 1/s)
-    to round-off, and called an unstable hover stable.
+    At an equilibrium x0 of x_dot = F(x, u) with A, B its Jacobians and C = dh/dx,
+    C A^k = d(L_F^k h)/dx (x0), so C_i A^(r_i-1) B is the row of alpha(x0) and the degree is the
+    nonlinear one wherever that is defined (alpha(x0) of full rank).
 
-    A_cl, the Jacobian of z -> F(z, u*(z)) with u* = -alpha^-1 beta, by the implicit function
-    theorem: phi(z, u) = L_F(., u) L_f^(r-1) h (z) = beta(z) + alpha(z) u vanishes along u*(z),
-    so du*/dz = -alpha^-1 dphi/dz at u = u*, and A_cl = F_z - F_u alpha^-1 dphi/dz. Exact, as
-    differentiating u* is, but without differentiating alpha (itself a Jacobian of L_f^(r-1) h):
-    for the trirotor a 22 % smaller graph and about 1 s less XLA compile per model.
+    Raises:
+        ValueError: if some output does not see the input within ``max_order`` derivatives.
     """
-    hs = lie_derivatives(_position, reduced.f, max(degrees) - 1)
-    _, alpha, beta = decoupling_terms(_position, reduced.f, reduced.g, degrees, 0.0, x)
-    u = jnp.linalg.solve(alpha, -beta)
+    degrees: list[int | None] = [None] * C.shape[0]
+    rows = np.array(C, dtype=float)
+    for k in range(max_order):
+        for i, row in enumerate(rows):
+            seen = np.linalg.norm(row @ B) > tol * np.linalg.norm(np.abs(row) @ np.abs(B))
+            if degrees[i] is None and seen:
+                degrees[i] = k + 1
+        if all(d is not None for d in degrees):
+            return tuple(int(d) for d in degrees)
+        rows = rows @ A
+    missing = [i for i, d in enumerate(degrees) if d is None]
+    raise ValueError(f"outputs {missing}: no input appears within {max_order} derivatives")
 
-    def chains(z: jax.Array) -> jax.Array:  # sigma (Eq. 32), as decoupling_terms orders it
-        return jnp.concatenate(
-            [jnp.stack([hs[k](0.0, z)[i] for k in range(r)]) for i, r in enumerate(degrees)]
-        )
 
-    def phi(z: jax.Array) -> jax.Array:  # y^(r) = beta + alpha u at the fixed u (Eq. 35)
-        along = {r: lie_derivative(hs[r - 1], lambda w: reduced.F(w, u)) for r in set(degrees)}
-        rows = {r: L(0.0, z) for r, L in along.items()}
-        return jnp.stack([rows[r][i] for i, r in enumerate(degrees)])
+def linear_decoupling(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, degrees: tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(d sigma, L, alpha) of the linear system: the chains' rows C_i A^k (k < r_i, ordered as
+    sigma of Eq. 32) and y^(r) = L x + alpha u with L_i = C_i A^(r_i), alpha_i = C_i A^(r_i-1) B
+    (Eq. 35 linearized)."""
+    dsigma, L, alpha = [], [], []
+    for c, r in zip(C, degrees, strict=True):
+        powers = [c]
+        for _ in range(r):
+            powers.append(powers[-1] @ A)
+        dsigma += powers[:r]
+        L.append(powers[r])
+        alpha.append(powers[r - 1] @ B)
+    return np.array(dsigma), np.array(L), np.array(alpha)
 
-    F_z = jax.jacfwd(lambda z: reduced.F(z, u))(x)
-    F_u = jax.jacfwd(lambda v: reduced.F(x, v))(u)
-    A_cl = F_z - F_u @ jnp.linalg.solve(alpha, jax.jacfwd(phi)(x))
-    s = state_scales(x)
-    dsigma = jax.jacfwd(chains)(x) * s[None, :]
-    dsigma = dsigma / jnp.linalg.norm(dsigma, axis=1, keepdims=True)  # same null space
-    r = sum(degrees)
-    _, _, Vt = jnp.linalg.svd(dsigma)
-    N_s = Vt[r:].T  # orthonormal basis of T Z* in the scaled states
-    A_s = A_cl * s[None, :] / s[:, None]
-    return N_s.T @ A_s @ N_s, alpha, A_cl, N_s * s[:, None]
+
+class LinearZeroDynamics(NamedTuple):
+    """The zero dynamics of a linearization: x = N z on T Z*, z_dot = A_zd z."""
+
+    A_zd: np.ndarray
+    alpha: np.ndarray
+    N: np.ndarray
+    """Basis of T Z* = ker d sigma (orthonormal in the scaled states x / s)."""
+    invariance_defect: float
+    """|A N - B F - N A_zd| / |A| in the scaled states: how exactly T Z* is invariant under
+    the output-zeroing feedback (a self-check, ~1e-12)."""
+
+
+def linear_zero_dynamics(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, x: np.ndarray, degrees: tuple[int, ...]
+) -> LinearZeroDynamics:
+    """Zero dynamics of the linearization (A, B, C) at an equilibrium x.
+
+    The linear approximation of the zero dynamics at an equilibrium is the zero dynamics of the
+    linear approximation (Isidori, Nonlinear Control Systems, 3rd ed., Sec. 4.3). T Z* is the
+    kernel of d sigma (Eq. 32); the feedback u = -alpha^-1 beta keeps it invariant, so
+    A N - B F = N A_zd for some F, and [N, B] [A_zd; F] = A N is solved by least squares:
+    that never forms C A^r, whose terms (psi_dot^3 ~ 1e14 at a fast spin) cancel, and agrees
+    with the zeros of the Rosenbrock pencil to 1e-8 down to a body drag of 1e-6
+    (``tests/integration/test_zero_dynamics_scales.py``), where A - B alpha^-1 C A^r lost 3 %.
+
+    Everything runs in the scaled states x / s (:func:`state_scales`) with the rows of d sigma
+    normalised, and N is orthonormal there: unscaled, the slow zero-dynamics eigenvalues
+    (0.01 1/s) drown in the round-off of the spin terms.
+    """
+    s = state_scales(np.asarray(x, dtype=float), np)
+    A_s, B_s, C_s = A * s[None, :] / s[:, None], B / s[:, None], C * s[None, :]
+    dsigma, _, alpha = linear_decoupling(A_s, B_s, C_s, degrees)
+    dsigma = dsigma / np.linalg.norm(dsigma, axis=1, keepdims=True)  # same null space
+    _, _, Vt = np.linalg.svd(dsigma)
+    N_s = Vt[sum(degrees) :].T  # orthonormal basis of T Z* in the scaled states
+    basis = np.hstack([N_s, B_s])
+    solution = np.linalg.lstsq(basis, A_s @ N_s, rcond=None)[0]
+    defect = np.linalg.norm(basis @ solution - A_s @ N_s) / np.linalg.norm(A_s)
+    A_zd = solution[: N_s.shape[1]]
+    return LinearZeroDynamics(A_zd, alpha, N_s * s[:, None], float(defect))
 
 
 def state_scales(x: jax.Array, xp: Any = jnp) -> jax.Array:
@@ -149,32 +195,33 @@ def state_scales(x: jax.Array, xp: Any = jnp) -> jax.Array:
     return xp.maximum(xp.abs(x), 1.0)
 
 
+def _position_rows(n_states: int) -> np.ndarray:
+    """C = d e / dx of the yaw-free model's position output (its first three states)."""
+    return np.eye(3, n_states)
+
+
 def zero_dynamics(
     model: EulerModel | QuaternionModel,
     eq: Equilibrium,
     *,
     degrees: tuple[int, ...] | None = None,
 ) -> ZeroDynamics:
-    """Zero dynamics of ``model``'s position output at a spinning (or true) equilibrium;
-    ``degrees``: its relative degree there (:func:`position_relative_degree`) if already known."""
-    euler = euler_model_at(model, eq)
-    reduced = YawReducedModel(euler)
-    x = jnp.asarray(eq.reduced_state)
-    degrees = position_relative_degree(reduced, x) if degrees is None else degrees
-    jacobians = eqx.filter_jit(zero_dynamics_jacobian)(unnamed(reduced), x, degrees)
-    A_zd, alpha, A_cl, N = (np.asarray(a) for a in jacobians)
-    s = state_scales(eq.reduced_state, np)  # the defect in the scaled states: N orthonormal
-    A_s, N_s = A_cl * s[None, :] / s[:, None], N / s[:, None]
-    defect = float(np.linalg.norm(A_s @ N_s - N_s @ A_zd) / np.linalg.norm(A_s))
-    eigenvalues = np.concatenate([np.asarray(jnp.linalg.eigvals(A_zd)), [0.0]])
-    order = np.argsort(-eigenvalues[:-1].real)
+    """Zero dynamics of ``model``'s position output at a spinning (or true) equilibrium, from
+    the yaw-free linearization there (:func:`linear_zero_dynamics`); ``degrees``: its relative
+    degree there (:func:`linear_relative_degree`) if already known."""
+    lin = yaw_free_linearization(model, eq)
+    C = _position_rows(lin.A.shape[0])
+    degrees = linear_relative_degree(lin.A, lin.B, C) if degrees is None else degrees
+    linear = linear_zero_dynamics(lin.A, lin.B, C, lin.x0, degrees)
+    eigenvalues = np.linalg.eigvals(linear.A_zd)
+    order = np.argsort(-eigenvalues.real)
     return ZeroDynamics(
         relative_degree=degrees,
-        dimension=euler.n_states - sum(degrees),
-        eigenvalues=np.concatenate([eigenvalues[:-1][order], [0.0]]),
-        alpha=alpha,
-        alpha_singular_values=np.linalg.svd(alpha, compute_uv=False),
-        invariance_defect=defect,
+        dimension=euler_model_at(model, eq).n_states - sum(degrees),
+        eigenvalues=np.concatenate([eigenvalues[order], [0.0]]),
+        alpha=linear.alpha,
+        alpha_singular_values=np.linalg.svd(linear.alpha, compute_uv=False),
+        invariance_defect=linear.invariance_defect,
     )
 
 
@@ -243,7 +290,7 @@ def zero_dynamics_map(
     phi, theta = np.pi / 4, -np.arctan(1 / np.sqrt(2.0))
     reduced0 = YawReducedModel(model.euler())
 
-    def point(xv: jax.Array, yv: jax.Array) -> tuple[jax.Array, jax.Array]:
+    def point(xv: jax.Array, yv: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
         af = _with_parameter(_with_parameter(airframe, x[0], xv), y[0], yv)
         values = dict(base)
         values[getattr(cf, x[0])] = xv
@@ -259,13 +306,21 @@ def zero_dynamics_map(
             ]
         )
         reduced = eqx.tree_at(lambda r: r.model.airframe, reduced0, af)
-        A_zd = zero_dynamics_jacobian(reduced, state, (3, 3, 3))[0]
-        return jnp.max(jnp.linalg.eigvals(A_zd).real), rate
+        f, g = reduced.affine(state)
+        torques = jnp.linalg.solve(g[-3:], -f[-3:])  # Omega_dot = 0
+        A, B = jax.jacfwd(reduced.F, argnums=(0, 1))(state, torques)
+        return A, B, state, rate
 
     xs, ys = np.asarray(x[1], dtype=float), np.asarray(y[1], dtype=float)
     X, Y = np.meshgrid(xs, ys)
-    grid = eqx.filter_jit(jax.vmap(point))
-    max_re, rates = grid(jnp.asarray(X.ravel()), jnp.asarray(Y.ravel()))
+    A, B, states, rates = (
+        np.asarray(a) for a in eqx.filter_jit(jax.vmap(point))(X.ravel(), Y.ravel())
+    )
+    C = _position_rows(A.shape[1])
+    max_re = [
+        np.max(np.linalg.eigvals(linear_zero_dynamics(a, b, C, z, (3, 3, 3)).A_zd).real)
+        for a, b, z in zip(A, B, states, strict=True)
+    ]
     return ZeroDynamicsMap(
         x_name=x[0],
         x_values=xs,
