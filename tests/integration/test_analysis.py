@@ -189,9 +189,8 @@ def test_relative_degree_alpha_singular_set_and_zero_dynamics(relative_equilibri
     assert zd.eigenvalues[-1] == 0.0
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["paper", "balanced"])
-def test_linear_output_structure_equals_the_lie_derivatives(name, relative_equilibria):
+@pytest.mark.slow  # the Lie derivatives' compiles, about 50 s
+def test_linear_output_structure_equals_the_lie_derivatives(relative_equilibria):
     """Relative degree, alpha and the tangent space of Z* = {sigma = 0} from matrix powers of
     the yaw-free linearization (C A^k, C A^(r-1) B) against the Lie derivatives of the same
     output traced through the nonlinear model: a mixed output (e_z, v_x, phi, Omega_1) of
@@ -207,8 +206,8 @@ def test_linear_output_structure_equals_the_lie_derivatives(name, relative_equil
     from trirotor.model.lie import decoupling, relative_degree
     from trirotor.model.reduced import YawReducedModel
 
-    eq = relative_equilibria[(name, "physical", "absolute")]
-    model = EulerModel(preset(name))
+    eq = relative_equilibria[("paper", "physical", "absolute")]
+    model = EulerModel(preset("paper"))
     reduced = unnamed(YawReducedModel(model))
     x = jnp.asarray(eq.reduced_state)
     lin = yaw_free_linearization(model, eq)

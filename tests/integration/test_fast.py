@@ -137,20 +137,26 @@ def test_batch_equals_single_runs(h2_spiral, rng):
 @pytest.mark.slow  # the second process compiles the module unless the run has (~45 s)
 def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_cache):
     """The second process of ``warming_up`` (reproduce starts it with the analyses) leaves
-    the serial, batch and lanes kernels in the run's kernel cache, and a caller that leaves
-    first kills it."""
-    from trirotor.simulation.fast import compile_model, warming_up
+    the serial, lanes and batch kernels in the run's kernel cache, each reported as soon as it
+    is there, and a caller that leaves first kills it."""
+    from trirotor.simulation.fast import WARM_UP_ORDER, compile_model, warming_up
 
-    with warming_up("paper") as compiling:
-        assert compiling.wait(timeout=300) == 0
     kernels = compile_model(QuaternionModel(preset("paper")))
     assert kernels.path.parent == kernel_cache
-    cached = {p.name for p in (kernel_cache / "__pycache__").iterdir()}
-    for name in ("simulate_one", "simulate_batch", "simulate_lanes"):
-        assert any(c.startswith(f"{kernels.path.stem}.{name}-") for c in cached), name
+
+    def cached(entry: str) -> bool:
+        names = [p.name for p in (kernel_cache / "__pycache__").iterdir()]
+        return any(n.startswith(f"{kernels.path.stem}.{entry}-") for n in names)
+
+    with warming_up("paper") as compiling:
+        for entry, _, _ in WARM_UP_ORDER:
+            compiling.wait_for(entry)
+            assert cached(entry), entry
+        assert compiling.wait(timeout=300) == 0
+    assert [e for e, _, _ in WARM_UP_ORDER] == ["simulate_one", "simulate_lanes", "simulate_batch"]
     with warming_up("paper") as left:
         pass
-    assert left.returncode == -signal.SIGKILL
+    assert left.process.returncode == -signal.SIGKILL
 
 
 _FIRST_RUN = """

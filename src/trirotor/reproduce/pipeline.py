@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -45,8 +44,7 @@ from trirotor.reproduce.evidence_types import (
 from trirotor.reproduce.figures import write_figures
 from trirotor.reproduce.render import render_html, render_markdown
 from trirotor.scenarios import load_scenario
-from trirotor.simulation.fast import warming_up
-from trirotor.trajectory import Trajectory
+from trirotor.simulation.fast import WarmingUp, warming_up
 from trirotor.viz.animation import animate
 
 __all__ = ["Budget", "Reproduction", "reproduce"]
@@ -194,12 +192,12 @@ STEPS = (
     "model structure, reaction torque, Eq. 25",
     "Theorems 1-2: balanced, random layouts, quadrotor",
     "zero dynamics: stable preset and parameter map",
+    "rotor failure: paper, quadrotor, hexarotor",
     "scenarios: h1, h2, h3 (output zeroing)",
+    "movie",
     "basins: h1 vs h2 over initial attitudes",
     "what flies: relaxed hover, stabilized output zeroing",
-    "rotor failure: paper, quadrotor, hexarotor",
     "figures",
-    "movie",
     "report",
 )
 
@@ -228,8 +226,9 @@ _BASINS = (
 )
 
 
-def _basins(budget: Budget, data: Path) -> BasinEvidence:
+def _basins(budget: Budget, data: Path, compiling: WarmingUp) -> BasinEvidence:
     """The roll x pitch basin maps, each a sweep whose store is data/basin-OUTPUT-AIRFRAME.zarr."""
+    compiling.wait_for("simulate_lanes")
     out: dict[str, dict[str, BasinMap]] = {"h1": {}, "h2": {}}
     for output, name, airframe in _BASINS:
         overrides: dict[str, Any] = {
@@ -289,22 +288,24 @@ def _zero_dynamics(paper: Airframe, stable: Airframe, budget: Budget) -> ZeroDyn
     )
 
 
-def _scenarios(budget: Budget, compiling: subprocess.Popen) -> tuple[ScenarioRuns, SpinAndOrbit]:
-    def run(name: str) -> Trajectory:
-        return _scenario(name, budget).run(backend=BACKEND)
-
-    compiling.wait()  # numba's compile in a second process, started with the run (warming_up)
+def _scenarios(budget: Budget, compiling: WarmingUp) -> tuple[ScenarioRuns, SpinAndOrbit]:
+    names = ("h1-setpoint", "h1-paper-airframe", "h2-spiral", "h3-circle")
+    scenarios = {name: _scenario(name, budget) for name in names}
+    setups = {name: sc.setup() for name, sc in scenarios.items()}  # JAX, beside numba's compile
+    compiling.wait_for("simulate_one")  # numba's compile in a second process (warming_up)
+    run = {name: scenarios[name].run(backend=BACKEND, setup=setups[name]) for name in names}
     runs = ScenarioRuns(
-        h1_setpoint=run("h1-setpoint"),
-        h1_paper_airframe=run("h1-paper-airframe"),
-        h2_spiral=run("h2-spiral"),
-        h3_circle=run("h3-circle"),
+        h1_setpoint=run["h1-setpoint"],
+        h1_paper_airframe=run["h1-paper-airframe"],
+        h2_spiral=run["h2-spiral"],
+        h3_circle=run["h3-circle"],
     )
     h3 = load_scenario("h3-circle").data["reference"]
     return runs, evidence.spin_and_orbit(runs.h3_circle, float(h3["frequency"]))
 
 
-def _flights(budget: Budget) -> FlightEvidence:
+def _flights(budget: Budget, compiling: WarmingUp) -> FlightEvidence:
+    compiling.wait()  # every kernel
     return FlightEvidence(
         relaxed_hover=_flight("relaxed_hover", budget),
         stabilized_output_zeroing=_flight("stabilized_output_zeroing", budget),
@@ -348,10 +349,15 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         model, equilibria = steps.run(STEPS[1], lambda: _model_and_equilibria(paper, analyses))
         theorems = steps.run(STEPS[2], lambda: _theorems(analyses, budget))
         zero = steps.run(STEPS[3], lambda: _zero_dynamics(paper, stable, budget))
-        scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget, compiling))
-        basins = steps.run(STEPS[5], lambda: _basins(budget, data))
-        flights = steps.run(STEPS[6], lambda: _flights(budget))
-        failure = steps.run(STEPS[7], lambda: evidence.failure_tables(budget.failure_set_size))
+        # the steps above and the failure tables are JAX alone: they run while the second
+        # process compiles the numba kernels that the steps below fly with
+        failure = steps.run(STEPS[4], lambda: evidence.failure_tables(budget.failure_set_size))
+        scenarios, h3_numbers = steps.run(STEPS[5], lambda: _scenarios(budget, compiling))
+        h3 = scenarios.h3_circle  # the movie, too, while the batch kernels compile
+        speed = h3.t_end / budget.movie_seconds
+        movie = steps.run(STEPS[6], lambda: animate(h3, stable, work / "movie.mp4", speed=speed))
+        basins = steps.run(STEPS[7], lambda: _basins(budget, data, compiling))
+        flights = steps.run(STEPS[8], lambda: _flights(budget, compiling))
         ev = Evidence(
             analyses=analyses,
             model=model,
@@ -364,16 +370,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
             flights=flights,
             failure=failure,
         )
-        files = steps.run(STEPS[8], lambda: write_figures(figures, ev))
-        h3 = ev.scenarios.h3_circle
-        files.append(
-            steps.run(
-                STEPS[9],
-                lambda: animate(
-                    h3, stable, work / "movie.mp4", speed=h3.t_end / budget.movie_seconds
-                ),
-            )
-        )
+        files = [*steps.run(STEPS[9], lambda: write_figures(figures, ev)), movie]
 
         def report() -> list[claims.Claim]:
             runs = {

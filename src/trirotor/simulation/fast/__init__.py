@@ -20,11 +20,19 @@ from trirotor.simulation.fast.kernels import (
     cache_dir,
     compile_model,
 )
-from trirotor.simulation.fast.simulate import simulate_numba, warm_up, warming_up
+from trirotor.simulation.fast.simulate import (
+    WARM_UP_ORDER,
+    WarmingUp,
+    simulate_numba,
+    warm_up,
+    warming_up,
+)
 
 __all__ = [
+    "WARM_UP_ORDER",
     "CompiledModel",
     "LoweredController",
+    "WarmingUp",
     "cache_dir",
     "compile_model",
     "parameter_names",

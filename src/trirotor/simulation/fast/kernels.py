@@ -252,14 +252,18 @@ class CompiledModel:
         return out
 
     def run(self, entry: str, *args: Any) -> Any:
-        """``module.entry(*args)``, compiled first under a lock on the module's file (unless the
-        cache is read-only): a process that needs the kernels another is compiling waits and
-        loads them from the disk cache."""
+        """``module.entry(*args)``, compiled first under a lock of the module's entry (unless the
+        cache is read-only): a process that needs a kernel another is compiling waits and
+        loads it from the disk cache, and it may load one kernel while another compiles."""
         dispatcher = getattr(self.module, entry)
         signature = tuple(dispatcher.typeof_pyval(a) for a in args)
         if signature not in dispatcher.overloads:
             shared = os.access(self.path.parent, os.W_OK)
-            with FileLock(self.path.with_suffix(".lock")) if shared else contextlib.nullcontext():
+            with (
+                FileLock(self.path.with_suffix(f".{entry}.lock"))
+                if shared
+                else contextlib.nullcontext()
+            ):
                 dispatcher.compile(signature)  # from the disk cache if another process wrote it
         return dispatcher(*args)
 

@@ -12,7 +12,7 @@ import contextlib
 import math
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -26,6 +26,8 @@ from trirotor.simulation.steps import fixed_step_count
 from trirotor.trajectory import Trajectory
 
 __all__ = [
+    "WARM_UP_ORDER",
+    "WarmingUp",
     "integrate_runs",
     "plant_parameters",
     "run_batch",
@@ -211,10 +213,20 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
     return trajectories
 
 
-def warm_up(plant: QuaternionModel) -> CompiledModel:
+WARM_UP_ORDER = (
+    ("simulate_one", 1, None),
+    ("simulate_lanes", 2, True),
+    ("simulate_batch", 2, False),
+)
+"""The kernels :func:`warm_up` compiles, in this order: (entry, runs, lanes) of the serial
+kernel (single runs), the lanes kernel (fixed-step batches) and the parallel batch kernel."""
+
+
+def warm_up(plant: QuaternionModel, *, ready: Callable[[str], None] | None = None) -> CompiledModel:
     """Compile (or load from the disk cache) the kernels ``plant`` runs with, every controller
     kind and method included (one machine-code function serves them all); returns them. Runs
-    with plant faults compile their variant when first used (the template's ``field``)."""
+    with plant faults compile their variant when first used (the template's ``field``).
+    ``ready(entry)`` is called as each kernel of :data:`WARM_UP_ORDER` is in the cache."""
     kernels = compile_model(plant)
     lowered = kernels.lower(None)
     n = plant.n_inputs
@@ -224,8 +236,7 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
     p = kernels.parameters(plant.airframe)[None]
     limits = np.array([[0.0, math.inf, math.inf, math.inf, -math.inf]])
     opts = SimulationOptions(solver="rk4", dt=1e-3)
-    # the serial kernel, the parallel batch kernel and the lanes kernel
-    for runs, lanes in ((1, None), (2, False), (2, True)):
+    for entry, runs, lanes in WARM_UP_ORDER:
         x0s, ps, cps = (np.repeat(a, runs, axis=0) for a in (x0, p, lowered.params[None]))
         run_batch(
             kernels,
@@ -241,16 +252,41 @@ def warm_up(plant: QuaternionModel) -> CompiledModel:
             np.zeros(0),
             lanes,
         )
+        if ready is not None:
+            ready(entry)
     kernels.rhs(x0[0], np.zeros(n), p[0], np.empty(13 + n))
     return kernels
 
 
+class WarmingUp:
+    """The second process of :func:`warming_up`, which reports each kernel as it is cached."""
+
+    def __init__(self, process: subprocess.Popen):
+        self.process = process
+        self._ready: set[str] = set()
+
+    def wait_for(self, entry: str) -> None:
+        """Return once ``entry`` (a name of :data:`WARM_UP_ORDER`) is in the kernel cache, or the
+        process has ended (then the caller compiles what is missing itself)."""
+        while entry not in self._ready:
+            line = self.process.stdout.readline()
+            if not line:
+                self.process.wait()
+                return
+            self._ready.add(line.strip())
+
+    def wait(self, timeout: float | None = None) -> int:
+        """Return the process's exit status once every kernel is cached (0) or it failed."""
+        return self.process.wait(timeout)
+
+
 @contextlib.contextmanager
-def warming_up(airframe: str) -> Iterator[subprocess.Popen]:
+def warming_up(airframe: str) -> Iterator[WarmingUp]:
     """:func:`warm_up` of the preset ``airframe``'s QuaternionModel in a second process, while
     the caller goes on with other work (numba holds the interpreter while it compiles, so a
-    thread would not overlap it); yields the process, whose ``wait()`` returns once the kernels
-    are in the kernel cache (a failed warm-up only means that the caller compiles them itself).
+    thread would not overlap it); yields a :class:`WarmingUp`, whose ``wait_for(entry)``
+    returns once that kernel is in the kernel cache (a failed warm-up only means that the caller
+    compiles it itself): a caller flies single runs while the batch kernels still compile.
 
     The process is started without fork (subprocess, in a process group of its own, so a
     terminal's Ctrl-C goes to the caller alone) and killed if the caller leaves first.
@@ -258,18 +294,20 @@ def warming_up(airframe: str) -> Iterator[subprocess.Popen]:
     script = (
         "from trirotor import QuaternionModel, preset\n"
         "from trirotor.simulation.fast import warm_up\n"
-        f"warm_up(QuaternionModel(preset({airframe!r})))\n"
+        f"warm_up(QuaternionModel(preset({airframe!r})), ready=lambda e: print(e, flush=True))\n"
     )
     proc = subprocess.Popen(
         [sys.executable, "-c", script],
         stdin=subprocess.DEVNULL,
-        stdout=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
+        text=True,
         process_group=0,
     )
     try:
-        yield proc
+        yield WarmingUp(proc)
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
+        proc.stdout.close()
