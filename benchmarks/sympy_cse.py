@@ -54,7 +54,7 @@ def _parameters(airframe: Airframe) -> tuple[list[sp.Symbol], list[float]]:
         names += [f"a{k}_{c}" for c in "xyz"] + [f"b{k}_{c}" for c in "xyz"]
         names += [f"kh{k}", f"Jp{k}", f"Dp{k}"]
         values += [*a, *np.cross(pos, a)]
-        values += [r.handedness * float(r.thrust_coefficient), float(r.spin_inertia)]
+        values += [float(r.handedness) * float(r.thrust_coefficient), float(r.spin_inertia)]
         values += [float(r.drag)]
     return list(sp.symbols(names)), values
 

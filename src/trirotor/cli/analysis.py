@@ -37,7 +37,7 @@ def _airframe_table(af: Airframe) -> Table:
     for i, r in enumerate(af.rotors, start=1):
         table.add_row(f"rotor {i} position", f"r_{i}", fmt(r.position), "m")
         table.add_row(f"rotor {i} spin axis", f"a_{i}", fmt(r.axis), "-")
-        table.add_row(f"rotor {i} handedness", "", f"{r.handedness:+d}", "-")
+        table.add_row(f"rotor {i} handedness", "", f"{int(r.handedness):+d}", "-")
         table.add_row(f"rotor {i} thrust coefficient", f"k_{i}", fmt(r.thrust_coefficient), "N s^2")
         table.add_row(f"rotor {i} spin inertia", f"J_p{i}", fmt(r.spin_inertia), "kg m^2")
         table.add_row(f"rotor {i} drag", f"D_p{i}", fmt(r.drag), "N m s")

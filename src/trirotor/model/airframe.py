@@ -113,7 +113,8 @@ class Rotor(eqx.Module):
             absolute spin rate (aerodynamic drag, paper Eq. 13); the relative-rate reading of
             paper Eq. 1 (bearing friction, back-EMF) is a model option.
         handedness: +1 if positive rotor speed pushes along +axis (paper Eq. 4), -1 for a
-            left-handed propeller.
+            left-handed propeller; stored as the float +-1.0, a traced leaf like the others, so
+            that airframes differing only in their propellers' hands share compiled code.
     """
 
     position: Float[Array, 3]
@@ -121,7 +122,7 @@ class Rotor(eqx.Module):
     thrust_coefficient: Float[Array, ""]
     spin_inertia: Float[Array, ""]
     drag: Float[Array, ""]
-    handedness: int = eqx.field(static=True)
+    handedness: Float[Array, ""]
 
     def __init__(
         self,
@@ -145,7 +146,7 @@ class Rotor(eqx.Module):
             _scalar(spin_inertia, f"{name}.spin_inertia", positive=True)
         )
         self.drag = jnp.asarray(_scalar(drag, f"{name}.drag", nonnegative=True))
-        self.handedness = int(handedness)
+        self.handedness = jnp.asarray(float(handedness))
 
 
 class Airframe(eqx.Module):
@@ -241,7 +242,7 @@ class Airframe(eqx.Module):
 
     @property
     def handedness(self) -> Float[Array, " n"]:
-        return jnp.asarray([float(r.handedness) for r in self.rotors])
+        return jnp.stack([r.handedness for r in self.rotors])
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python description (the TOML schema): floats, lists and ints only."""
@@ -259,7 +260,7 @@ class Airframe(eqx.Module):
                 {
                     "position": num(r.position),
                     "axis": num(r.axis),
-                    "handedness": r.handedness,
+                    "handedness": int(r.handedness),
                     "thrust_coefficient": num(r.thrust_coefficient),
                     "spin_inertia": num(r.spin_inertia),
                     "drag": num(r.drag),

@@ -69,7 +69,7 @@ def parameter_vector(airframe: Airframe) -> np.ndarray:
         axis = np.asarray(r.axis, dtype=float)
         Jp = float(r.spin_inertia)
         values += [*position, *axis, *np.cross(position, axis)]
-        values += [r.handedness * float(r.thrust_coefficient), Jp, 1.0 / Jp, float(r.drag)]
+        values += [float(r.handedness) * float(r.thrust_coefficient), Jp, 1.0 / Jp, float(r.drag)]
     p = np.asarray(values, dtype=np.float64)
     assert p.shape == (n_parameters(airframe.n_rotors),)
     return p

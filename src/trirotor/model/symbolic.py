@@ -148,7 +148,7 @@ class LagrangianModel:
 
 def has_trirotor_layout(airframe: Airframe) -> bool:
     """True if the airframe has the paper's layout (Eq. 2) with right-handed rotors, any arm l."""
-    if airframe.n_rotors != 3 or any(r.handedness != 1 for r in airframe.rotors):
+    if airframe.n_rotors != 3 or any(int(r.handedness) != 1 for r in airframe.rotors):
         return False
     l = float(airframe.rotors[0].position[0])
     positions, axes = trirotor_layout(l)
@@ -182,7 +182,7 @@ def derive_euler_model(
     if layout is None:
         return _derive(None, reaction, rotor_drag)
     numbers = tuple(
-        (tuple(map(float, r.position)), tuple(map(float, r.axis)), r.handedness)
+        (tuple(map(float, r.position)), tuple(map(float, r.axis)), int(r.handedness))
         for r in layout.rotors
     )
     return _derive(numbers, reaction, rotor_drag)
