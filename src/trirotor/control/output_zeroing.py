@@ -26,6 +26,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from trirotor.control.base import Controller, Law, Signals
+from trirotor.control.outputs import PositionOutput, SymbolicOutput
 from trirotor.control.references import Reference
 from trirotor.errors import InputError, check_number
 from trirotor.model.dynamics import RotorcraftModel
@@ -117,7 +118,8 @@ def output_zeroing(
     input_weight: float = 1.0,
     poles: Sequence[float] | None = None,
 ) -> OutputZeroing:
-    """Design the output-zeroing controller; the relative degree is taken at (t0, x0).
+    """Design the output-zeroing controller; the relative degree is taken at (t0, x0), on the
+    output's structural form (its reference fixed: the same degree, one compile for all).
 
     Args:
         weights: LQ state weights per chain level, e.g. (q_h, q_h', q_h'') for r = 3; the same
@@ -126,7 +128,11 @@ def output_zeroing(
         poles: instead of LQ, the real poles of every chain (one per level, all negative).
     """
     check_gains(weights, poles, input_weight)
-    degrees = relative_degree(output, model.f, model.g, t0, jnp.asarray(x0))
+    if not isinstance(output, PositionOutput | SymbolicOutput):
+        raise InputError(
+            f"output: expected a PositionOutput or a SymbolicOutput, got {type(output).__name__}"
+        )
+    degrees = relative_degree(output.structural(), model.f, model.g, t0, jnp.asarray(x0))
     if len(degrees) != model.n_inputs:
         raise InputError(
             f"output: {len(degrees)} outputs for {model.n_inputs} inputs; output zeroing needs "

@@ -19,7 +19,7 @@ import numpy as np
 import sympy as sp
 from jaxtyping import Array
 
-from trirotor.control.references import Reference
+from trirotor.control.references import Reference, SetPoint
 from trirotor.model.algebra import is_symbolic
 from trirotor.model.rotation import rotation_matrix_from_quaternion
 
@@ -36,6 +36,12 @@ class PositionOutput(eqx.Module):
 
     def __call__(self, t: Array, x: Array) -> Array:
         return self.h(jnp, t, x, self.reference(t))
+
+    def structural(self) -> PositionOutput:
+        """The output with a fixed reference: the same relative degree at every (t, x), since
+        r(t) does not depend on x (L_g L_f^k (xi - r) = L_g L_f^k xi), and one compiled
+        relative-degree search for every reference class."""
+        return PositionOutput(SetPoint(jnp.zeros(3)))
 
 
 @dataclass(frozen=True)
@@ -131,6 +137,10 @@ class SymbolicOutput(eqx.Module):
 
     def __call__(self, t: Array, x: Array) -> Array:
         return self.h(jnp, t, x, None)
+
+    def structural(self) -> SymbolicOutput:
+        """Itself (it has no reference): see :meth:`PositionOutput.structural`."""
+        return self
 
 
 _LAMBDIFIED: dict[tuple, Any] = {}
