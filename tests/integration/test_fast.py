@@ -153,7 +153,7 @@ def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_
             compiling.wait_for(entry)
             assert cached(entry), entry
         assert compiling.wait(timeout=300) == 0
-    assert [e for e, _, _ in WARM_UP_ORDER] == ["simulate_one", "simulate_lanes", "simulate_batch"]
+    assert [e for e, _, _ in WARM_UP_ORDER] == ["simulate_one", "simulate_batch", "simulate_lanes"]
     with warming_up("paper") as left:
         pass
     assert left.process.returncode == -signal.SIGKILL

@@ -195,8 +195,8 @@ STEPS = (
     "rotor failure: paper, quadrotor, hexarotor",
     "scenarios: h1, h2, h3 (output zeroing)",
     "movie",
-    "basins: h1 vs h2 over initial attitudes",
     "what flies: relaxed hover, stabilized output zeroing",
+    "basins: h1 vs h2 over initial attitudes",
     "figures",
     "report",
 )
@@ -228,7 +228,7 @@ _BASINS = (
 
 def _basins(budget: Budget, data: Path, compiling: WarmingUp) -> BasinEvidence:
     """The roll x pitch basin maps, each a sweep whose store is data/basin-OUTPUT-AIRFRAME.zarr."""
-    compiling.wait_for("simulate_lanes")
+    compiling.wait_for("simulate_lanes")  # fixed-step sweeps
     out: dict[str, dict[str, BasinMap]] = {"h1": {}, "h2": {}}
     for output, name, airframe in _BASINS:
         overrides: dict[str, Any] = {
@@ -305,7 +305,7 @@ def _scenarios(budget: Budget, compiling: WarmingUp) -> tuple[ScenarioRuns, Spin
 
 
 def _flights(budget: Budget, compiling: WarmingUp) -> FlightEvidence:
-    compiling.wait()  # every kernel
+    compiling.wait_for("simulate_batch")  # the perturbed starts: an adaptive batch
     return FlightEvidence(
         relaxed_hover=_flight("relaxed_hover", budget),
         stabilized_output_zeroing=_flight("stabilized_output_zeroing", budget),
@@ -356,8 +356,8 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         h3 = scenarios.h3_circle  # the movie, too, while the batch kernels compile
         speed = h3.t_end / budget.movie_seconds
         movie = steps.run(STEPS[6], lambda: animate(h3, stable, work / "movie.mp4", speed=speed))
-        basins = steps.run(STEPS[7], lambda: _basins(budget, data, compiling))
-        flights = steps.run(STEPS[8], lambda: _flights(budget, compiling))
+        flights = steps.run(STEPS[7], lambda: _flights(budget, compiling))
+        basins = steps.run(STEPS[8], lambda: _basins(budget, data, compiling))
         ev = Evidence(
             analyses=analyses,
             model=model,

@@ -215,11 +215,12 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
 
 WARM_UP_ORDER = (
     ("simulate_one", 1, None),
-    ("simulate_lanes", 2, True),
     ("simulate_batch", 2, False),
+    ("simulate_lanes", 2, True),
 )
 """The kernels :func:`warm_up` compiles, in this order: (entry, runs, lanes) of the serial
-kernel (single runs), the lanes kernel (fixed-step batches) and the parallel batch kernel."""
+kernel (single runs), the parallel batch kernel (adaptive batches) and the lanes kernel
+(fixed-step batches, the slowest to compile)."""
 
 
 def warm_up(plant: QuaternionModel, *, ready: Callable[[str], None] | None = None) -> CompiledModel:
