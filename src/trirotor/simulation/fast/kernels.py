@@ -258,12 +258,8 @@ class CompiledModel:
         dispatcher = getattr(self.module, entry)
         signature = tuple(dispatcher.typeof_pyval(a) for a in args)
         if signature not in dispatcher.overloads:
-            shared = os.access(self.path.parent, os.W_OK)
-            with (
-                FileLock(self.path.with_suffix(f".{entry}.lock"))
-                if shared
-                else contextlib.nullcontext()
-            ):
+            lock = self.path.with_suffix(f".{entry}.lock")
+            with FileLock(lock) if os.access(lock.parent, os.W_OK) else contextlib.nullcontext():
                 dispatcher.compile(signature)  # from the disk cache if another process wrote it
         return dispatcher(*args)
 
