@@ -24,6 +24,7 @@ from trirotor.analysis.zero_dynamics import (
     ZeroDynamics,
     linear_decoupling,
     linear_relative_degree,
+    position_rows,
     zero_dynamics,
 )
 from trirotor.model.airframe import Airframe
@@ -186,14 +187,14 @@ def _numeric_analyses(model: EulerModel) -> AnalysisReport:
     degrees = alpha_rank = zd = None
     singular_set = "not computed (no relative equilibrium)"
     if lin is not None:  # the output structure on the yaw-free model, where the zero dynamics live
-        C = np.eye(3, lin.A.shape[0])  # the position output e: the first three states
+        C = position_rows(lin.A.shape[0])
         degrees = linear_relative_degree(lin.A, lin.B, C)
         if degrees == (3, 3, 3) and airframe.n_rotors == 3:
             singular_set = (
                 "alpha = R A diag(2 k_i |Omega_i|) J_Omega / m with J_Omega invertible: "
                 "singular exactly where some rotor speed Omega_i = 0"
             )
-            zd = zero_dynamics(model, rel, degrees=degrees)
+            zd = zero_dynamics(model, rel, degrees=degrees, linearization=lin)
             alpha = zd.alpha
         else:
             singular_set = (

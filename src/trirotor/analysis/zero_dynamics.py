@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.analysis.controllability import yaw_free_linearization
+from trirotor.analysis.controllability import Linearization, yaw_free_linearization
 from trirotor.analysis.equilibria import Equilibrium, euler_model_at
 from trirotor.model.airframe import Airframe
 from trirotor.model.dynamics import EulerModel, QuaternionModel
@@ -41,6 +41,7 @@ __all__ = [
     "linear_zero_dynamics",
     "position_decoupling",
     "position_relative_degree",
+    "position_rows",
     "zero_dynamics",
     "zero_dynamics_map",
 ]
@@ -195,7 +196,7 @@ def state_scales(x: jax.Array, xp: Any = jnp) -> jax.Array:
     return xp.maximum(xp.abs(x), 1.0)
 
 
-def _position_rows(n_states: int) -> np.ndarray:
+def position_rows(n_states: int) -> np.ndarray:
     """C = d e / dx of the yaw-free model's position output (its first three states)."""
     return np.eye(3, n_states)
 
@@ -205,12 +206,14 @@ def zero_dynamics(
     eq: Equilibrium,
     *,
     degrees: tuple[int, ...] | None = None,
+    linearization: Linearization | None = None,
 ) -> ZeroDynamics:
     """Zero dynamics of ``model``'s position output at a spinning (or true) equilibrium, from
     the yaw-free linearization there (:func:`linear_zero_dynamics`); ``degrees``: its relative
-    degree there (:func:`linear_relative_degree`) if already known."""
-    lin = yaw_free_linearization(model, eq)
-    C = _position_rows(lin.A.shape[0])
+    degree there (:func:`linear_relative_degree`) and ``linearization``: the
+    :func:`yaw_free_linearization` at ``eq``, if already known."""
+    lin = yaw_free_linearization(model, eq) if linearization is None else linearization
+    C = position_rows(lin.A.shape[0])
     degrees = linear_relative_degree(lin.A, lin.B, C) if degrees is None else degrees
     linear = linear_zero_dynamics(lin.A, lin.B, C, lin.x0, degrees)
     eigenvalues = np.linalg.eigvals(linear.A_zd)
@@ -316,7 +319,7 @@ def zero_dynamics_map(
     A, B, states, rates = (
         np.asarray(a) for a in eqx.filter_jit(jax.vmap(point))(X.ravel(), Y.ravel())
     )
-    C = _position_rows(A.shape[1])
+    C = position_rows(A.shape[1])
     max_re = [
         np.max(np.linalg.eigvals(linear_zero_dynamics(a, b, C, z, (3, 3, 3)).A_zd).real)
         for a, b, z in zip(A, B, states, strict=True)
