@@ -164,8 +164,8 @@ def _derive(reaction: Reaction, rotor_drag: RotorDrag) -> TrirotorClosedForm:
     model = symbolic_model(3, reaction, rotor_drag)
     values = _trirotor_values(reaction, rotor_drag)
     for s, e in model.drift.assignments:  # the drift's intermediates at the hover, in order
-        if s not in values:
-            values[s] = sp.simplify(_exact(e).xreplace(values))
+        if s not in values:  # left unsimplified: expanded below, simplified once at the end
+            values[s] = _exact(e).xreplace(values)
     x_dot = [
         sp.expand(_exact(f).xreplace(values))
         + sum(_exact(g[i]).xreplace(values) for g in model.input_columns) * tau
@@ -173,11 +173,11 @@ def _derive(reaction: Reaction, rotor_drag: RotorDrag) -> TrirotorClosedForm:
     ]
     # xi_ddot = 0, omega_dot = 0, Omega_dot = 0; rotor speeds positive (thrust up)
     balance = x_dot[3:6] + x_dot[10:13] + x_dot[13:16]
-    equations = [sp.simplify(e.subs(sp.Abs(Omega), Omega)) for e in balance]
+    equations = [sp.expand(e.subs(sp.Abs(Omega), Omega)) for e in balance]
     equations = [e for e in equations if e != 0]
     vertical = next(e for e in equations if e.has(g))
     rotor_speed = next(s for s in sp.solve(vertical, Omega) if s.is_positive)
-    rest = [sp.simplify(e.subs(Omega, rotor_speed)) for e in equations if not e.has(g)]
+    rest = [sp.expand(e.subs(Omega, rotor_speed)) for e in equations if not e.has(g)]
     solution = sp.solve(rest, [psi_dot, tau], dict=True)[0]  # linear in (psi_dot, tau)
     yaw_rate = sp.simplify(solution[psi_dot])
     torque = sp.simplify(solution[tau])
