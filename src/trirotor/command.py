@@ -27,7 +27,7 @@ from typer.core import TyperGroup
 from trirotor.errors import InputError
 from trirotor.files import remove_pending
 
-__all__ = ["DEBUG_ENV", "ReportingGroup", "interrupt_hint", "set_debug"]
+__all__ = ["DEBUG_ENV", "ReportingGroup", "debugging", "interrupt_hint", "set_debug"]
 
 DEBUG_ENV = "TRIROTOR_DEBUG"
 HINT = f"rerun with `trirotor --debug ...` or {DEBUG_ENV}=1 for the traceback"
@@ -51,7 +51,8 @@ def interrupt_hint(text: str) -> Iterator[None]:
         _hints.remove(text)
 
 
-def _debugging() -> bool:
+def debugging() -> bool:
+    """Whether tracebacks of internal errors are shown (``--debug`` or ``$TRIROTOR_DEBUG``)."""
     return _debug or os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
@@ -82,7 +83,7 @@ def _report(exc: BaseException) -> int:
     if isinstance(exc, OSError) and exc.filename is not None:
         typer.echo(f"error: {exc.filename}: {exc.strerror or exc}", err=True)
         return 2
-    if _debugging():
+    if debugging():
         raise exc
     typer.echo(f"internal error: {type(exc).__name__}: {_one_line(str(exc))} ({HINT})", err=True)
     return 1

@@ -1,12 +1,16 @@
 """JAX's persistent compilation cache for the ``trirotor`` command.
 
 A command's analyses and diffrax runs compile the same computations every time it runs; with the
-cache, a second run loads them from disk. It is opt-in: set ``$TRIROTOR_JAX_CACHE_DIR`` to a
-folder. It is not on by default because jaxlib 0.9.2 logs two "Target machine feature ... is not
-supported on the host machine" errors for every executable it loads from the cache on this
-project's machines (tuning flags, prefer-no-gather/scatter, that its own compiler set), which
-would bury a command's output. The library itself leaves JAX's configuration alone: a program
-that imports trirotor opts in with :func:`enable_jax_cache`.
+cache, a second run loads them from disk. The command turns it on in ``$TRIROTOR_JAX_CACHE_DIR``,
+by default ``~/.cache/trirotor/jax`` beside the kernel cache; an empty setting turns it off.
+
+jaxlib 0.9.2 logs two "Target machine feature +prefer-no-gather/-scatter is not supported on the
+host machine" errors and one "Assume version compatibility" warning for every executable it
+loads from the cache (LLVM tuning flags its own compiler set, on the same machine: openxla/xla
+issue 44565), which would bury a command's output. :func:`quiet_cache_loads` raises the
+threshold of XLA's C++ log to fatal messages for the command's process (an XLA error still
+reaches the command as a Python exception). The library itself leaves JAX's configuration
+alone: a program that imports trirotor opts in with :func:`enable_jax_cache`.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["JAX_CACHE_ENV", "enable_jax_cache", "jax_cache_dir"]
+__all__ = ["JAX_CACHE_ENV", "enable_jax_cache", "jax_cache_dir", "quiet_cache_loads"]
 
 JAX_CACHE_ENV = "TRIROTOR_JAX_CACHE_DIR"
 MIN_COMPILE_SECONDS = 0.2
@@ -22,8 +26,11 @@ MIN_COMPILE_SECONDS = 0.2
 
 
 def jax_cache_dir() -> Path | None:
-    """``$TRIROTOR_JAX_CACHE_DIR``, or None (no cache) when it is unset or empty."""
-    env = os.environ.get(JAX_CACHE_ENV, "")
+    """``$TRIROTOR_JAX_CACHE_DIR`` if set (None, no cache, when it is empty), else
+    ``~/.cache/trirotor/jax``."""
+    env = os.environ.get(JAX_CACHE_ENV)
+    if env is None:
+        return Path.home() / ".cache" / "trirotor" / "jax"
     return Path(env) if env else None
 
 
@@ -38,3 +45,11 @@ def enable_jax_cache(path: str | os.PathLike[str] | None = None) -> Path | None:
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS)
     return folder
+
+
+def quiet_cache_loads() -> None:
+    """Show only fatal messages of XLA's C++ log (and of JAX's Python loggers) in this process,
+    so that loading from the cache prints nothing (see the module doc)."""
+    import jax
+
+    jax.config.update("jax_logging_level", "CRITICAL")

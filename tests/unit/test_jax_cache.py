@@ -1,10 +1,12 @@
-"""JAX's persistent compilation cache for the command: opt-in, where it is, and that it fills."""
+"""JAX's persistent compilation cache for the command: where it is, how it is turned off, and that
+it fills."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import jax
 from typer.testing import CliRunner
@@ -36,7 +38,7 @@ def test_an_empty_setting_turns_the_cache_off(monkeypatch):
     assert jax_cache_dir() is None and enable_jax_cache() is None
     assert jax.config.jax_compilation_cache_dir == before
     monkeypatch.delenv(JAX_CACHE_ENV)
-    assert jax_cache_dir() is None  # opt-in
+    assert jax_cache_dir() == Path.home() / ".cache" / "trirotor" / "jax"  # on by default
 
 
 def test_the_command_turns_it_on(tmp_path, monkeypatch):

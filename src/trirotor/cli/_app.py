@@ -7,8 +7,8 @@ from typing import Annotated
 
 import typer
 
-from trirotor.command import DEBUG_ENV, ReportingGroup, set_debug
-from trirotor.jax_cache import enable_jax_cache
+from trirotor.command import DEBUG_ENV, ReportingGroup, debugging, set_debug
+from trirotor.jax_cache import enable_jax_cache, quiet_cache_loads
 
 app = typer.Typer(
     help="Nonlinear modeling, analysis and control of underactuated multirotor UAVs.",
@@ -27,8 +27,9 @@ def main(
 ) -> None:
     """trirotor: the paper's trirotor UAV and any other multirotor, modeled and analysed."""
     set_debug(debug)
-    if ctx.invoked_subcommand != "bench":  # the benchmarks measure compilation too
-        enable_jax_cache()
+    cached = ctx.invoked_subcommand != "bench" and enable_jax_cache() is not None  # bench: cold
+    if cached and not debugging():
+        quiet_cache_loads()
 
 
 class ReactionOption(StrEnum):
