@@ -161,25 +161,38 @@ def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_
 
 _FIRST_RUN = """
 import json
+import os
+import pathlib
+import time
 import numpy as np
 from trirotor import QuaternionModel, preset
-from trirotor.simulation import simulate
 from trirotor.simulation.fast import compile_model
 plant = QuaternionModel(preset("paper"))
-x0 = np.zeros(16)
-x0[6], x0[13:] = 1.0, 300.0
-run = simulate(plant, None, x0, (0.0, 0.01), saveat=2, solver="rk4", dt=1e-3, backend="numba")
-stats = compile_model(plant).module.simulate_one.stats
-print(json.dumps({"status": run.status, "misses": sum(stats.cache_misses.values()),
+kernels = compile_model(plant)
+barrier = pathlib.Path(os.environ["BARRIER"])  # both processes call the kernel at once
+(barrier / str(os.getpid())).touch()
+while len(list(barrier.iterdir())) < 2:
+    time.sleep(0.005)
+x = np.zeros(16)
+x[6], x[13:] = 1.0, 300.0
+out = np.empty(16)
+kernels.run("rhs", x, np.zeros(3), kernels.parameters(plant.airframe), out)
+stats = kernels.module.rhs.stats
+print(json.dumps({"finite": bool(np.isfinite(out).all()),
+                  "misses": sum(stats.cache_misses.values()),
                   "hits": sum(stats.cache_hits.values())}))
 """
 
 
-@pytest.mark.slow  # two processes and one compile of the serial kernel (~30 s)
+@pytest.mark.slow  # two processes generate the module, and one compiles its rhs kernel (~15 s)
 def test_two_processes_compile_a_module_once(tmp_path):
-    """Two processes that first need the same kernels at the same time, from an empty cache:
-    one compiles them, the other waits on the module's lock and loads what it wrote."""
-    env = {**os.environ, "TRIROTOR_CACHE_DIR": str(tmp_path)}
+    """Two processes that first need the same kernel at the same time, from an empty cache: one
+    compiles it, the other waits on the entry's lock (``CompiledModel.run``, the route of every
+    simulation) and loads what it wrote. The rhs kernel stands for every entry: it compiles in
+    about a second where the serial integrator takes half a minute, so the processes meet at a
+    barrier before they call it (without the lock, both compile)."""
+    (tmp_path / "barrier").mkdir()
+    env = {**os.environ, "TRIROTOR_CACHE_DIR": str(tmp_path), "BARRIER": str(tmp_path / "barrier")}
     procs = [
         subprocess.Popen([sys.executable, "-c", _FIRST_RUN], env=env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
@@ -190,7 +203,7 @@ def test_two_processes_compile_a_module_once(tmp_path):
         out, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err
         reports.append(json.loads(out.strip().splitlines()[-1]))
-    assert [r["status"] for r in reports] == ["completed"] * 2
+    assert [r["finite"] for r in reports] == [True] * 2
     assert sorted(r["misses"] > 0 for r in reports) == [False, True], reports
     assert all(r["hits"] >= 1 for r in reports if r["misses"] == 0), reports
 
