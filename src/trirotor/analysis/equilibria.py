@@ -13,6 +13,7 @@ seeds; whether a solution exists is decided by the residual, which is always rep
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -39,6 +40,7 @@ __all__ = [
     "euler_model_at",
     "find_equilibrium",
     "find_relative_equilibrium",
+    "search_equations",
     "vertical_in_body",
 ]
 
@@ -138,14 +140,29 @@ class _Problem(eqx.Module):
             [x_dot[3:6] / g_scale, af.inertia @ x_dot[10:13] / (af.mass * g_scale * arm)]
         )
 
+    def evaluate(self, z: Array) -> tuple[Array, ...]:
+        """(residual, its Jacobian, quaternion state, torques, Euler state) at z: one compiled
+        call per model structure, for every seed of both searches and for the reported point."""
+        x, u = self.point(z)
+        J = jax.jacfwd(self.residual)(z)
+        return self.residual(z), J, x, u, euler_state_from_quaternion_state(x)
 
-@eqx.filter_jit
-def _evaluate(problem: _Problem, z: Array) -> tuple[Array, ...]:
-    """(residual, its Jacobian, quaternion state, torques, Euler state) at z: one compiled call
-    per model structure, for every seed of both searches and for the reported point."""
-    residual = problem.residual(z)
-    x, u = problem.point(z)
-    return residual, jax.jacfwd(problem.residual)(z), x, u, euler_state_from_quaternion_state(x)
+
+@functools.cache
+def _compiled(structure: jax.tree_util.PyTreeDef) -> Callable[..., tuple[Array, ...]]:
+    """``problem.evaluate`` as a function of (the problem's leaves, z), for problems of one tree
+    structure, called through ``jax.jit``'s C++ dispatch: a search calls it thousands of times,
+    where ``eqx.filter_jit``'s Python partition of the problem costs about 0.7 ms a call (1.05
+    against 0.36 ms measured for the paper's trirotor). One compile per structure."""
+    return jax.jit(lambda leaves, z: structure.unflatten(leaves).evaluate(z))
+
+
+def search_equations(problem: eqx.Module, spinning: bool) -> SearchEquations:
+    """The :class:`SearchEquations` of a problem with an ``evaluate(z)`` method (an equinox module
+    whose leaves are arrays): the equilibrium searches' and the hover search's."""
+    evaluate = _compiled(jax.tree_util.tree_structure(problem))
+    leaves = jax.tree_util.tree_leaves(problem)
+    return SearchEquations(lambda z: evaluate(leaves, jnp.asarray(z)), spinning)
 
 
 class SearchEquations:
@@ -233,7 +250,7 @@ def _solve(
     seeds, Omega_h, rate_scale, b0 = _seeds(airframe, reaction, spinning, n_random, seed)
     n_primary = len(seeds) // (n_random + 1)
     problem = unnamed(_Problem(model, jnp.asarray(Omega_h), jnp.asarray(rate_scale)))
-    equations = SearchEquations(lambda z: _evaluate(problem, jnp.asarray(z)), spinning)
+    equations = search_equations(problem, spinning)
     candidates = []
     for z0 in seeds:
         # Seeds come upright first: once one of those converges, the random tilts are not needed.

@@ -9,8 +9,6 @@ non-reversible rotors' speeds bounded to their lift side), Levenberg-Marquardt a
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -24,7 +22,7 @@ import scipy.optimize
 from trirotor.analysis.equilibria import (
     RESIDUAL_TOL,
     Equilibrium,
-    SearchEquations,
+    search_equations,
     vertical_in_body,
 )
 from trirotor.model.airframe import unnamed
@@ -127,14 +125,6 @@ evaluation limit there (the trirotor's searches with a rotor stopped: every seed
 0.51-0.71). Every other seed is searched from its start exactly as without the screen."""
 
 
-@functools.cache
-def _compiled(structure: jax.tree_util.PyTreeDef) -> Callable[..., tuple[jax.Array, ...]]:
-    """:meth:`_Problem.evaluate` as a function of (p's arrays, z), called through ``jax.jit``'s
-    C++ dispatch: the search calls it tens of thousands of times, where ``eqx.filter_jit``'s
-    Python partition of p cost milliseconds a call. One compile per airframe structure."""
-    return jax.jit(lambda arrays, z: structure.unflatten(arrays).evaluate(z))
-
-
 def _stalled(r: np.ndarray, J: np.ndarray) -> bool:
     """A stationary point of |r|^2 off the equations (see :data:`STALLED_GRADIENT`)."""
     size = float(np.linalg.norm(r))
@@ -198,9 +188,7 @@ def find_hover(
     mask = jnp.asarray([float(i in f0) for i in range(n)])
     scales = (jnp.asarray(speed), jnp.asarray(rate_scale), jnp.asarray(torque))
     p = unnamed(_Problem(model, jnp.asarray(float(spinning)), mask, *scales))
-    evaluate_compiled = _compiled(jax.tree_util.tree_structure(p))
-    arrays = jax.tree_util.tree_leaves(p)
-    equations = SearchEquations(lambda z: evaluate_compiled(arrays, z), spinning)
+    equations = search_equations(p, spinning)
     evaluate, residual, jacobian = equations.evaluate, equations.residual, equations.jacobian
 
     def lift(z: np.ndarray) -> np.ndarray:
