@@ -162,7 +162,7 @@ def search_equations(problem: eqx.Module, spinning: bool) -> SearchEquations:
     whose leaves are arrays): the equilibrium searches' and the hover search's."""
     evaluate = _compiled(jax.tree_util.tree_structure(problem))
     leaves = jax.tree_util.tree_leaves(problem)
-    return SearchEquations(lambda z: evaluate(leaves, jnp.asarray(z)), spinning)
+    return SearchEquations(lambda z: evaluate(leaves, z), spinning)
 
 
 class SearchEquations:
