@@ -25,8 +25,15 @@ __all__ = [
     "replace_folder",
     "temporary_file",
     "temporary_folder",
+    "user_cache_dir",
     "write_text_atomic",
 ]
+
+
+def user_cache_dir() -> Path:
+    """``~/.cache/trirotor``: the default home of the kernel and JAX caches."""
+    return Path.home() / ".cache" / "trirotor"
+
 
 _PENDING: set[Path] = set()
 """This process's temporary files and folders that are not renamed into place yet."""

@@ -18,6 +18,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from trirotor.files import user_cache_dir
+
 __all__ = ["JAX_CACHE_ENV", "enable_jax_cache", "jax_cache_dir", "quiet_cache_loads"]
 
 JAX_CACHE_ENV = "TRIROTOR_JAX_CACHE_DIR"
@@ -30,7 +32,7 @@ def jax_cache_dir() -> Path | None:
     ``~/.cache/trirotor/jax``."""
     env = os.environ.get(JAX_CACHE_ENV)
     if env is None:
-        return Path.home() / ".cache" / "trirotor" / "jax"
+        return user_cache_dir() / "jax"
     return Path(env) if env else None
 
 

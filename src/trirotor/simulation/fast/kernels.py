@@ -31,11 +31,11 @@ import numpy as np
 import sympy as sp
 from filelock import FileLock
 
+from trirotor.files import user_cache_dir
 from trirotor.model import parameters
 from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions
 from trirotor.model.dynamics import Reaction, RotorcraftModel, RotorDrag
-from trirotor.model.parameters import parameter_vector
 from trirotor.simulation.fast.references import REFERENCE_SIZE
 
 __all__ = ["CompiledModel", "LoweredController", "cache_dir", "compile_model", "kernel_source"]
@@ -54,7 +54,7 @@ _CONTROL_SOURCES = ("base", "output_zeroing", "outputs", "references", "relaxed_
 def cache_dir() -> Path:
     """The kernel cache: ``$TRIROTOR_CACHE_DIR`` if set, else ``~/.cache/trirotor/kernels``."""
     env = os.environ.get("TRIROTOR_CACHE_DIR")
-    return Path(env) if env else Path.home() / ".cache" / "trirotor" / "kernels"
+    return Path(env) if env else user_cache_dir() / "kernels"
 
 
 def _read(name: str, folder: Path = _HERE) -> str:
@@ -243,7 +243,7 @@ class CompiledModel:
             raise ValueError(
                 f"airframe: {airframe.n_rotors} rotors, the kernels are for {self.n_rotors}"
             )
-        return self.module.kernel_parameters(parameter_vector(airframe))
+        return self.module.kernel_parameters(parameters.parameter_vector(airframe))
 
     def F(self, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         """x_dot = F(x, u; p) (a convenience wrapper of :attr:`rhs`)."""
