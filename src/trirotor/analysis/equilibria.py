@@ -130,22 +130,24 @@ class _Problem(eqx.Module):
         u = jnp.linalg.solve(g[13:], -f[13:])
         return x, u
 
-    def residual(self, z: Array) -> Array:
+    def residual(self, z: Array) -> tuple[Array, tuple[Array, Array, Array]]:
+        """The scaled equations, and (themselves, the state, the torques) as aux."""
         af = self.model.airframe
         x, u = self.point(z)
         x_dot = self.model.F(x, u)
         g_scale = jnp.where(af.gravity > 0, af.gravity, 1.0)
         arm = jnp.maximum(jnp.max(jnp.linalg.norm(af.positions, axis=1)), 1e-3)
-        return jnp.concatenate(
+        r = jnp.concatenate(
             [x_dot[3:6] / g_scale, af.inertia @ x_dot[10:13] / (af.mass * g_scale * arm)]
         )
+        return r, (r, x, u)
 
     def evaluate(self, z: Array) -> tuple[Array, ...]:
-        """(residual, its Jacobian, quaternion state, torques, Euler state) at z: one compiled
-        call per model structure, for every seed of both searches and for the reported point."""
-        x, u = self.point(z)
-        J = jax.jacfwd(self.residual)(z)
-        return self.residual(z), J, x, u, euler_state_from_quaternion_state(x)
+        """(residual, its Jacobian, quaternion state, torques, Euler state) at z, from one trace
+        of the model: one compiled call per model structure, for every seed of both searches
+        and for the reported point."""
+        J, (r, x, u) = jax.jacfwd(self.residual, has_aux=True)(z)
+        return r, J, x, u, euler_state_from_quaternion_state(x)
 
 
 @functools.cache
