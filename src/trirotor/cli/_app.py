@@ -27,9 +27,10 @@ def main(
 ) -> None:
     """trirotor: the paper's trirotor UAV and any other multirotor, modeled and analysed."""
     set_debug(debug)
-    cached = ctx.invoked_subcommand != "bench" and enable_jax_cache() is not None  # bench: cold
-    if cached and not debugging():
-        quiet_cache_loads()
+    if ctx.invoked_subcommand != "bench":  # the benchmarks measure compilation too
+        folder = enable_jax_cache()
+        if folder is not None and not debugging():
+            quiet_cache_loads()
 
 
 class ReactionOption(StrEnum):
