@@ -26,6 +26,7 @@ from tests.helpers import near_hover_state
 from trirotor import QuaternionModel, preset
 from trirotor.scenarios import load_scenario
 from trirotor.simulation import simulate, simulate_ensemble
+from trirotor.simulation.fast import compile_model, parameter_names, parameter_vector
 
 
 def test_invariants_substitute_back_to_the_programs():
@@ -53,8 +54,6 @@ def test_invariants_substitute_back_to_the_programs():
 
 
 def test_flop_counts_and_parameter_layout():
-    from trirotor.simulation.fast import compile_model, parameter_names, parameter_vector
-
     kernels = compile_model(3, "physical", "absolute")
     flops = kernels.flops
     laws = {f"law_{k}" for k in range(1, len(kernels.module.LAW_NAMES))}
@@ -78,7 +77,6 @@ def test_flop_counts_and_parameter_layout():
 
 def test_lower_rejects_unsupported_controllers():
     from trirotor.control.base import Feedback
-    from trirotor.simulation.fast import compile_model
 
     with pytest.raises(ValueError, match="Feedback has no law the numba backend can trace"):
         compile_model(3, controller=Feedback(lambda t, x: x[:3]))
@@ -132,6 +130,21 @@ def test_batch_equals_single_runs(h2_spiral, rng):
     for p, x, run in zip(plants, starts, runs, strict=True):
         single = simulate(p, None, x, (0.0, 0.5), saveat=6, backend="numba", solver="rk4", dt=1e-3)
         np.testing.assert_array_equal(run.x, single.x)
+
+
+@pytest.mark.slow
+def test_a_jax_start_runs_on_the_kernel_a_numpy_start_compiled(h2_spiral):
+    """x0 as a JAX array (``np.asarray`` of it is read-only, another numba signature) runs on the
+    serial kernel a NumPy start compiled, with the same result: no second compile of the
+    integrator (about 17 s)."""
+    plant, controller, x0 = h2_spiral
+    options = {"saveat": 3, "backend": "numba", "solver": "rk4", "dt": 1e-3}
+    own = simulate(plant, controller, np.array(x0), (0.0, 0.01), **options)
+    serial = compile_model(plant).module.simulate_one
+    signatures = list(serial.overloads)
+    shared = simulate(plant, controller, jnp.asarray(x0), (0.0, 0.01), **options)
+    assert list(serial.overloads) == signatures
+    np.testing.assert_array_equal(shared.x, own.x)
 
 
 @pytest.mark.slow  # the second process compiles the module unless the run has (~45 s)

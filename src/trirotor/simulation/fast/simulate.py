@@ -45,6 +45,13 @@ def _clip_floor(t1: float) -> float:
     return c
 
 
+def _kernel_array(a: Any) -> np.ndarray:
+    """``a`` as the kernels' one array type: float64, C-contiguous and writable. A read-only
+    array (``np.asarray`` of a JAX array) is another numba signature, and would compile the
+    whole integrator again."""
+    return np.require(a, dtype=np.float64, requirements=["C", "W"])
+
+
 def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
     if opts.solver not in METHODS:
         raise ValueError(
@@ -109,14 +116,11 @@ def run_batch(
         "count": np.zeros(N, dtype=np.int64),
         "stats": np.zeros((N, 3), dtype=np.int64),
     }
-    x0s = np.ascontiguousarray(x0s, dtype=np.float64)
-    ps = np.ascontiguousarray(ps, dtype=np.float64)
-    cps = np.ascontiguousarray(cps, dtype=np.float64)
-    limits = np.ascontiguousarray(limits, dtype=np.float64)
+    x0s, ps, cps, limits = map(_kernel_array, (x0s, ps, cps, limits))
     kind = int(lowered.kind)
     method_args = (
-        np.ascontiguousarray(ts, dtype=np.float64),
-        np.ascontiguousarray(jumps, dtype=np.float64),
+        _kernel_array(ts),
+        _kernel_array(jumps),
         int(method.code),
         method.a,
         method.b,
