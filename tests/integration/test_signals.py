@@ -1,7 +1,8 @@
 """Signals and run statuses, with real processes and real integrations: SIGINT and SIGTERM end
-the command within a second at any stage, leaving no temporary file or folder and the previous
-result intact; a run whose law or vector field turns non-finite ends ``non_finite`` and says
-what and when (both rows of the bad-input catalogue, tests/bad_input.py)."""
+the command within a second at any stage, leaving no temporary file or folder, no process of
+its own (reproduce's kernel warm-up) and the previous result intact; a run whose law or vector
+field turns non-finite ends ``non_finite`` and says what and when (both rows of the bad-input
+catalogue, tests/bad_input.py)."""
 
 from __future__ import annotations
 
@@ -45,13 +46,65 @@ def _start(args: list[str], cwd: Path) -> tuple[subprocess.Popen, list[str]]:
     return proc, seen
 
 
-def _interrupt(proc: subprocess.Popen, seen: list[str], sig: int, when: float | str) -> float:
-    """Send ``sig`` once ``when`` seconds passed or the text ``when`` appeared on stderr; the
-    seconds until the process exited."""
+def _children(pid: int) -> list[int]:
+    """The processes that the threads of ``pid`` started and have not yet waited for (Linux's
+    /proc)."""
+    try:
+        return [
+            int(c)
+            for t in Path(f"/proc/{pid}/task").glob("*/children")
+            for c in t.read_text().split()
+        ]
+    except FileNotFoundError:  # a thread that ended
+        return []
+
+
+def _ends_within(pid: int, seconds: float) -> bool:
+    """Whether process ``pid`` (not this one's child) is gone or a zombie within ``seconds``."""
+    stat = Path(f"/proc/{pid}/stat")
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            if stat.read_text().rsplit(")", 1)[1].split()[0] == "Z":
+                return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.01)
+    return False
+
+
+class Compiling:
+    """The moment the command's kernel warm-up (its second process) has run ``seconds``."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+        self.child: int | None = None
+        self.since = math.inf
+
+    def __repr__(self) -> str:
+        return f"Compiling({self.seconds})"
+
+    def __call__(self, proc: subprocess.Popen) -> bool:
+        if self.child is None and (children := _children(proc.pid)):
+            self.child, self.since = children[0], time.monotonic()
+        return time.monotonic() - self.since >= self.seconds
+
+
+def _interrupt(
+    proc: subprocess.Popen, seen: list[str], sig: int, when: float | str | Compiling
+) -> float:
+    """Send ``sig`` once ``when`` seconds passed, the text ``when`` appeared on stderr or the
+    moment ``when`` came; the seconds until the process exited."""
     start = time.monotonic()
-    while (
-        (time.monotonic() - start < when) if isinstance(when, float) else when not in "".join(seen)
-    ):
+
+    def waiting() -> bool:
+        if isinstance(when, Compiling):
+            return not when(proc)
+        if isinstance(when, float):
+            return time.monotonic() - start < when
+        return when not in "".join(seen)
+
+    while waiting():
         assert proc.poll() is None, f"ended before the signal: {''.join(seen)[-400:]}"
         assert time.monotonic() - start < 400, "the stage to interrupt never came"
         time.sleep(0.01)
@@ -65,7 +118,7 @@ def _interrupt(proc: subprocess.Popen, seen: list[str], sig: int, when: float | 
 SIGNALS = [
     case("signals", "sigint-while-compiling", ["simulate", "h1-setpoint", "--set", "duration=1000", "--out", "out"], signal.SIGINT, 6.0, marks=[pytest.mark.slow]),
     case("signals", "sigterm-while-integrating", ["simulate", "h1-setpoint", "--set", "duration=1000", "--out", "out"], signal.SIGTERM, "%|", marks=[pytest.mark.slow]),
-    case("signals", "sigint-while-reproducing", ["reproduce", "--quick", "--out", "out"], signal.SIGINT, 20.0, marks=[pytest.mark.slow]),
+    case("signals", "sigint-while-reproducing", ["reproduce", "--quick", "--out", "out"], signal.SIGINT, Compiling(1.0), marks=[pytest.mark.slow]),
 ]
 # fmt: on
 
@@ -83,6 +136,8 @@ def test_signal_ends_the_command_within_a_second(tmp_path, args, sig, when):
     assert f"interrupted ({signal.Signals(sig).name})" in "".join(seen)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temporary sibling
     assert sorted(p.name for p in out.iterdir()) == ["earlier.txt"]
+    if isinstance(when, Compiling):  # the second process goes with the command
+        assert when.child is not None and _ends_within(when.child, LATENCY)
 
 
 class _NaNAfter:

@@ -294,16 +294,20 @@ def warming_up(airframe: str) -> Iterator[WarmingUp]:
     compiles it itself): a caller flies single runs while the batch kernels still compile.
 
     The process is started without fork (subprocess, in a process group of its own, so a
-    terminal's Ctrl-C goes to the caller alone) and killed if the caller leaves first.
+    terminal's Ctrl-C goes to the caller alone) and killed if the caller leaves first; if the
+    caller ends without leaving (a command's signal handler exits at once, or it is killed), the
+    process sees its stdin pipe close and exits.
     """
     script = (
+        "import os, sys, threading\n"
+        "threading.Thread(target=lambda: (sys.stdin.read(), os._exit(1)), daemon=True).start()\n"
         "from trirotor import QuaternionModel, preset\n"
         "from trirotor.simulation.fast import warm_up\n"
         f"warm_up(QuaternionModel(preset({airframe!r})), ready=lambda e: print(e, flush=True))\n"
     )
     proc = subprocess.Popen(
         [sys.executable, "-c", script],
-        stdin=subprocess.DEVNULL,
+        stdin=subprocess.PIPE,  # held open by this process alone (close_fds)
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
@@ -315,4 +319,5 @@ def warming_up(airframe: str) -> Iterator[WarmingUp]:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
+        proc.stdin.close()
         proc.stdout.close()
