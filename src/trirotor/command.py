@@ -7,7 +7,9 @@
 - warnings print as one line, ``warning: ...``;
 - SIGINT and SIGTERM end the command at once (the work runs in a worker thread, so a long compiled
   call cannot delay them), after removing this process's temporary files and folders; exit code
-  130 or 143.
+  130 or 143. Exiting at once leaves multiprocessing's semaphores (a sweep's ``LocalCluster``)
+  to its resource tracker process, which unlinks them; the tracker the command starts does so
+  without its "leaked semaphore objects" warning, the expected consequence of the exit.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ from trirotor.files import remove_pending
 __all__ = ["DEBUG_ENV", "ReportingGroup", "debugging", "interrupt_hint", "set_debug"]
 
 DEBUG_ENV = "TRIROTOR_DEBUG"
+QUIET_TRACKER = "ignore:resource_tracker:UserWarning"
+"""A warning filter for multiprocessing's resource tracker, which takes this process's ``-W``
+options when it starts (see the module doc)."""
 HINT = f"rerun with `trirotor --debug ...` or {DEBUG_ENV}=1 for the traceback"
 _debug = False
 _hints: list[str] = []
@@ -96,6 +101,9 @@ def _show_warning(message: Any, category: type[Warning], *args: Any, **kwargs: A
 def _on_signal(signum: int, frame: Any) -> None:
     remove_pending()
     name = signal.Signals(signum).name
+    bars = sys.modules.get("tqdm")  # not imported: no progress bar
+    if bars is not None and getattr(bars.tqdm, "_instances", None):  # its line is left open
+        sys.stderr.write("\n")
     sys.stderr.write(f"error: interrupted ({name}); nothing half-written was left behind\n")
     for hint in _hints:
         sys.stderr.write(f"{hint}\n")
@@ -142,6 +150,8 @@ class ReportingGroup(TyperGroup):
         set_debug(False)
         show = warnings.showwarning
         warnings.showwarning = _show_warning
+        options = list(sys.warnoptions)
+        sys.warnoptions.append(QUIET_TRACKER)
         try:
             in_main = threading.current_thread() is threading.main_thread()
             value = _in_worker(work) if in_main else work()
@@ -150,4 +160,5 @@ class ReportingGroup(TyperGroup):
             code = _report(exc)
         finally:
             warnings.showwarning = show
+            sys.warnoptions[:] = options
         sys.exit(code)

@@ -140,6 +140,39 @@ def test_signal_ends_the_command_within_a_second(tmp_path, args, sig, when):
         assert when.child is not None and _ends_within(when.child, LATENCY)
 
 
+@pytest.mark.slow  # the command starts its own LocalCluster (~15 s)
+def test_sigint_of_a_sweep_on_its_own_cluster_prints_the_error_alone(tmp_path):
+    """``trirotor sweep`` on its embedded LocalCluster, interrupted once its progress bar shows:
+    the error and the resume hint, nothing from the cluster's processes (multiprocessing's
+    resource tracker warned of the semaphores the exit leaves it to unlink), and the worker
+    processes go with the command."""
+    args = ["sweep", str(ROOT / "examples" / "basin.toml"), "--out", "basin.zarr"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), str(ROOT)])}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "trirotor", *args], cwd=tmp_path, env=env, text=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    try:
+        err = ""
+        while "%|" not in err:
+            ch = proc.stderr.read(1)
+            assert ch, f"ended before its progress bar: {err[-400:]}"
+            err += ch
+        workers = _children(proc.pid)
+        proc.send_signal(signal.SIGINT)
+        err += proc.stderr.read()  # to the end: every process holding the pipe has gone
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err[-400:]
+    lines = err.replace("\r", "\n").splitlines()
+    assert "error: interrupted (SIGINT); nothing half-written was left behind" in lines, err
+    assert lines[-1].startswith("the finished chunks are in basin.zarr; continue with:"), err
+    assert "warning" not in err.lower(), err
+    assert workers and all(_ends_within(pid, LATENCY) for pid in workers)
+
+
 class _NaNAfter:
     """A controller whose torques turn non-finite after 0.05 s."""
 
