@@ -30,7 +30,9 @@ LATENCY = 1.0
 """Seconds from the signal to the process's exit."""
 
 
-def _start(args: list[str], cwd: Path) -> tuple[subprocess.Popen, list[str]]:
+def _start(args: list[str], cwd: Path) -> tuple[subprocess.Popen, list[str], threading.Thread]:
+    """The command started, the characters of its stderr as they come, and their reader (which
+    ends when every process holding the pipe has)."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), str(ROOT)])}
     proc = subprocess.Popen(
         [sys.executable, "-m", "trirotor", *args], cwd=cwd, env=env, text=True,
@@ -42,21 +44,21 @@ def _start(args: list[str], cwd: Path) -> tuple[subprocess.Popen, list[str]]:
         for ch in iter(lambda: proc.stderr.read(1), ""):
             seen.append(ch)
 
-    threading.Thread(target=read, daemon=True).start()
-    return proc, seen
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    return proc, seen, reader
 
 
 def _children(pid: int) -> list[int]:
     """The processes that the threads of ``pid`` started and have not yet waited for (Linux's
     /proc)."""
-    try:
-        return [
-            int(c)
-            for t in Path(f"/proc/{pid}/task").glob("*/children")
-            for c in t.read_text().split()
-        ]
-    except FileNotFoundError:  # a thread that ended
-        return []
+    found = []
+    for task in Path(f"/proc/{pid}/task").glob("*/children"):
+        try:
+            found += [int(c) for c in task.read_text().split()]
+        except (FileNotFoundError, ProcessLookupError):  # a thread that ended meanwhile
+            continue
+    return found
 
 
 def _ends_within(pid: int, seconds: float) -> bool:
@@ -73,33 +75,38 @@ def _ends_within(pid: int, seconds: float) -> bool:
     return False
 
 
-class Compiling:
-    """The moment the command's kernel warm-up (its second process) has run ``seconds``."""
+class Stage:
+    """The moment the command has had processes of its own (reproduce's kernel warm-up, a
+    sweep's cluster) for ``seconds`` and, if given, shown ``text`` on stderr; it records those
+    processes then."""
 
-    def __init__(self, seconds: float):
-        self.seconds = seconds
-        self.child: int | None = None
+    def __init__(self, seconds: float = 0.0, text: str | None = None):
+        self.seconds, self.text = seconds, text
+        self.children: list[int] = []
         self.since = math.inf
 
     def __repr__(self) -> str:
-        return f"Compiling({self.seconds})"
+        return f"Stage({self.seconds}, {self.text!r})"
 
-    def __call__(self, proc: subprocess.Popen) -> bool:
-        if self.child is None and (children := _children(proc.pid)):
-            self.child, self.since = children[0], time.monotonic()
-        return time.monotonic() - self.since >= self.seconds
+    def __call__(self, proc: subprocess.Popen, seen: list[str]) -> bool:
+        if math.isinf(self.since) and _children(proc.pid):
+            self.since = time.monotonic()
+        came = time.monotonic() - self.since >= self.seconds
+        if came and (self.text is None or self.text in "".join(seen)):
+            self.children = _children(proc.pid)
+        return bool(self.children)
 
 
 def _interrupt(
-    proc: subprocess.Popen, seen: list[str], sig: int, when: float | str | Compiling
+    proc: subprocess.Popen, seen: list[str], sig: int, when: float | str | Stage
 ) -> float:
     """Send ``sig`` once ``when`` seconds passed, the text ``when`` appeared on stderr or the
     moment ``when`` came; the seconds until the process exited."""
     start = time.monotonic()
 
     def waiting() -> bool:
-        if isinstance(when, Compiling):
-            return not when(proc)
+        if isinstance(when, Stage):
+            return not when(proc, seen)
         if isinstance(when, float):
             return time.monotonic() - start < when
         return when not in "".join(seen)
@@ -118,7 +125,7 @@ def _interrupt(
 SIGNALS = [
     case("signals", "sigint-while-compiling", ["simulate", "h1-setpoint", "--set", "duration=1000", "--out", "out"], signal.SIGINT, 6.0, marks=[pytest.mark.slow]),
     case("signals", "sigterm-while-integrating", ["simulate", "h1-setpoint", "--set", "duration=1000", "--out", "out"], signal.SIGTERM, "%|", marks=[pytest.mark.slow]),
-    case("signals", "sigint-while-reproducing", ["reproduce", "--quick", "--out", "out"], signal.SIGINT, Compiling(1.0), marks=[pytest.mark.slow]),
+    case("signals", "sigint-while-reproducing", ["reproduce", "--quick", "--out", "out"], signal.SIGINT, Stage(1.0), marks=[pytest.mark.slow]),
 ]
 # fmt: on
 
@@ -128,7 +135,9 @@ def test_signal_ends_the_command_within_a_second(tmp_path, args, sig, when):
     out = tmp_path / "out"
     out.mkdir()
     (out / "earlier.txt").write_text("the previous result\n")
-    proc, seen = _start(args, tmp_path)
+    if isinstance(when, Stage):
+        when = Stage(when.seconds, when.text)  # this run's own
+    proc, seen, _ = _start(args, tmp_path)
     latency = _interrupt(proc, seen, sig, when)
     print(f"{signal.Signals(sig).name} at {when!r}: exit after {latency:.3f} s")
     assert proc.returncode == 128 + sig, "".join(seen)[-400:]
@@ -136,8 +145,8 @@ def test_signal_ends_the_command_within_a_second(tmp_path, args, sig, when):
     assert f"interrupted ({signal.Signals(sig).name})" in "".join(seen)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temporary sibling
     assert sorted(p.name for p in out.iterdir()) == ["earlier.txt"]
-    if isinstance(when, Compiling):  # the second process goes with the command
-        assert when.child is not None and _ends_within(when.child, LATENCY)
+    if isinstance(when, Stage):  # the second process goes with the command
+        assert all(_ends_within(pid, LATENCY) for pid in when.children)
 
 
 @pytest.mark.slow  # the command starts its own LocalCluster (~15 s)
@@ -147,30 +156,19 @@ def test_sigint_of_a_sweep_on_its_own_cluster_prints_the_error_alone(tmp_path):
     resource tracker warned of the semaphores the exit leaves it to unlink), and the worker
     processes go with the command."""
     args = ["sweep", str(ROOT / "examples" / "basin.toml"), "--out", "basin.zarr"]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), str(ROOT)])}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "trirotor", *args], cwd=tmp_path, env=env, text=True,
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-    )  # fmt: skip
-    try:
-        err = ""
-        while "%|" not in err:
-            ch = proc.stderr.read(1)
-            assert ch, f"ended before its progress bar: {err[-400:]}"
-            err += ch
-        workers = _children(proc.pid)
-        proc.send_signal(signal.SIGINT)
-        err += proc.stderr.read()  # to the end: every process holding the pipe has gone
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    proc, seen, reader = _start(args, tmp_path)
+    stage = Stage(text="%|")
+    latency = _interrupt(proc, seen, signal.SIGINT, stage)
+    reader.join(timeout=30)
+    assert not reader.is_alive(), "a process of the command still holds its stderr"
+    err = "".join(seen)
     assert proc.returncode == 130, err[-400:]
+    assert latency < LATENCY
     lines = err.replace("\r", "\n").splitlines()
     assert "error: interrupted (SIGINT); nothing half-written was left behind" in lines, err
     assert lines[-1].startswith("the finished chunks are in basin.zarr; continue with:"), err
     assert "warning" not in err.lower(), err
-    assert workers and all(_ends_within(pid, LATENCY) for pid in workers)
+    assert all(_ends_within(pid, LATENCY) for pid in stage.children)
 
 
 class _NaNAfter:

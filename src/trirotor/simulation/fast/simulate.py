@@ -46,10 +46,10 @@ def _clip_floor(t1: float) -> float:
 
 
 def _kernel_array(a: Any) -> np.ndarray:
-    """``a`` as the kernels' one array type: float64, C-contiguous and writable. A read-only
-    array (``np.asarray`` of a JAX array) is another numba signature, and would compile the
-    whole integrator again."""
-    return np.require(a, dtype=np.float64, requirements=["C", "W"])
+    """``a`` as the kernels' one array type: a float64 ndarray, C-contiguous, aligned and
+    writable. A read-only array (``np.asarray`` of a JAX array) is another numba signature, and
+    would compile the whole integrator again."""
+    return np.require(a, dtype=np.float64, requirements=["C", "W", "A", "E"])
 
 
 def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
@@ -296,11 +296,11 @@ def warming_up(airframe: str) -> Iterator[WarmingUp]:
     The process is started without fork (subprocess, in a process group of its own, so a
     terminal's Ctrl-C goes to the caller alone) and killed if the caller leaves first; if the
     caller ends without leaving (a command's signal handler exits at once, or it is killed), the
-    process sees its stdin pipe close and exits.
+    process sees its stdin pipe close and exits (status 3).
     """
     script = (
         "import os, sys, threading\n"
-        "threading.Thread(target=lambda: (sys.stdin.read(), os._exit(1)), daemon=True).start()\n"
+        "threading.Thread(target=lambda: (sys.stdin.read(), os._exit(3)), daemon=True).start()\n"
         "from trirotor import QuaternionModel, preset\n"
         "from trirotor.simulation.fast import warm_up\n"
         f"warm_up(QuaternionModel(preset({airframe!r})), ready=lambda e: print(e, flush=True))\n"
