@@ -130,6 +130,43 @@ def test_batch_equals_single_runs(stable):
 
 
 @pytest.mark.slow
+def test_other_steps_tolerances_and_limits_reuse_the_compiled_solve(paper):
+    """dt, rtol, atol and the event limits are numbers of the compiled solve, not its structure:
+    runs with other values compile nothing, and each value is the one in force (RK4's error falls
+    as dt^4, the adaptive one with rtol, a lower body-rate limit fires its event)."""
+    _, model, x0 = paper
+    span = (0.0, 0.2)
+
+    def final(**options):
+        return simulate(model, None, x0, span, saveat=[span[1]], **options)
+
+    reference = final(solver="dopri8", rtol=1e-12, atol=1e-14)
+    final(solver="rk4", dt=0.05)  # one compile for each structure: fixed and adaptive steps
+    final(rtol=1e-3)
+    compiles = []
+
+    def listen(event: str, seconds: float, **kwargs) -> None:
+        if event == "/jax/core/compile/backend_compile_duration":
+            compiles.append(seconds)
+
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        rk4 = [final(solver="rk4", dt=dt) for dt in (1e-2, 5e-3)]
+        tsit5 = [final(rtol=rtol, atol=1e-3 * rtol) for rtol in (1e-4, 1e-8)]
+        stopped = final(rtol=1e-4, max_body_rate=1e-3)
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
+    assert compiles == []
+
+    def error(run) -> float:
+        return float(np.abs(run.x[-1] - reference.x[-1]).max())
+
+    assert 8.0 < error(rk4[0]) / error(rk4[1]) < 32.0  # 2^4 = 16
+    assert error(tsit5[1]) < 1e-2 * error(tsit5[0])
+    assert stopped.status == "divergence" and stopped.t[-1] == 0.0
+
+
+@pytest.mark.slow
 def test_netcdf_round_trip_is_exact_and_atomic(stable, tmp_path, monkeypatch):
     _, model, hover = stable
     ctrl = output_zeroing(model, PositionOutput(Circle([0.0, 0.0, 0.0])), jnp.asarray(hover))

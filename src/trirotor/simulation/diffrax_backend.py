@@ -6,6 +6,7 @@ Options, events, statuses and messages are those of :mod:`trirotor.simulation.ru
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -24,6 +25,7 @@ from trirotor.trajectory import Trajectory
 __all__ = ["simulate_jax", "solve_trees"]
 
 _SOLVERS = {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(SimulationOptions)}
 
 
 class _RK4(diffrax.AbstractERK):
@@ -41,12 +43,20 @@ class _RK4(diffrax.AbstractERK):
         return 4
 
 
+NUMBERS = ("dt", "rtol", "atol", "alpha_rcond", "max_position", "max_body_rate")
+"""The options that are numbers of the compiled solve, not its structure: a run with another
+step, tolerance or event limit reuses the compiled program (dt 0 stands for adaptive steps)."""
+
+
 class _Run(eqx.Module):
     plant: FaultedPlant
     controller: Any
     rotor_floor: jax.Array
     rotor_ceiling: jax.Array
+    numbers: jax.Array
+    """The :data:`NUMBERS` options' values."""
     options: SimulationOptions = eqx.field(static=True)
+    """The options, with those of :data:`NUMBERS` at their defaults (dt: whether it is set)."""
 
     def torques(self, t: jax.Array, x: jax.Array) -> jax.Array:
         if self.controller is None:
@@ -57,12 +67,12 @@ class _Run(eqx.Module):
         return self.plant.F(t, x, self.torques(t, x))
 
     def events(self) -> dict[str, Callable]:
-        o = self.options
+        _, _, _, alpha_rcond, max_position, max_body_rate = self.numbers
 
         def alpha_singular(t, x, args, **kwargs):
             low = jnp.min(jnp.abs(x[13:])) < self.rotor_floor
             if self.controller is not None:
-                low = low | (self.controller.singularity_margin(t, x) < o.alpha_rcond)
+                low = low | (self.controller.singularity_margin(t, x) < alpha_rcond)
             return low
 
         def non_finite(t, x, args, **kwargs):
@@ -70,8 +80,8 @@ class _Run(eqx.Module):
 
         def divergence(t, x, args, **kwargs):
             return (
-                (jnp.linalg.norm(x[0:3]) > o.max_position)
-                | (jnp.linalg.norm(x[10:13]) > o.max_body_rate)
+                (jnp.linalg.norm(x[0:3]) > max_position)
+                | (jnp.linalg.norm(x[10:13]) > max_body_rate)
                 | (jnp.max(jnp.abs(x[13:])) > self.rotor_ceiling)
             )
 
@@ -85,14 +95,15 @@ class _Run(eqx.Module):
         """steps: for fixed steps the grid with the jumps (None: ConstantStepSize), for
         adaptive ones the jump times (None: none); see :mod:`trirotor.simulation.steps`."""
         o = self.options
+        dt, rtol, atol = self.numbers[:3]
         solver = _RK4() if o.solver == "rk4" else _SOLVERS[o.solver]()
         if o.dt is not None:
             if steps is None:
-                controller, dt0 = diffrax.ConstantStepSize(), o.dt
+                controller, dt0 = diffrax.ConstantStepSize(), dt
             else:
                 controller, dt0 = diffrax.StepTo(steps), None
         else:
-            controller, dt0 = diffrax.PIDController(rtol=o.rtol, atol=o.atol), None
+            controller, dt0 = diffrax.PIDController(rtol=rtol, atol=atol), None
             if steps is not None:
                 controller = diffrax.ClipStepSizeController(controller, jump_ts=steps)
         sol = diffrax.diffeqsolve(
@@ -167,11 +178,20 @@ def _steps(opts: SimulationOptions, jumps: np.ndarray, t0: float, t1: float) -> 
     return jnp.asarray(jumps if opts.dt is None else fixed_step_grid(t0, t1, opts.dt, jumps))
 
 
+def _split(opts: SimulationOptions) -> tuple[jax.Array, SimulationOptions]:
+    """The :data:`NUMBERS` of ``opts`` as an array, and ``opts`` with them at their defaults."""
+    numbers = [0.0 if opts.dt is None else opts.dt, *(getattr(opts, k) for k in NUMBERS[1:])]
+    defaults = {k: _DEFAULTS[k] for k in NUMBERS[1:]}
+    structure = dataclasses.replace(opts, dt=None if opts.dt is None else 1.0, **defaults)
+    return jnp.asarray(numbers, dtype=float), structure
+
+
 def _run_tree(runs: Runs, i: int) -> _Run:
     """Run i's solve pytree (airframe names stripped: one compile per structure)."""
     p, c = runs.plants[i], runs.controllers[i]
+    numbers, structure = _split(runs.options)
     return unnamed(_Run(p, c, jnp.asarray(runs.floors[i]), jnp.asarray(runs.ceilings[i]),
-                        runs.options))  # fmt: skip
+                        numbers, structure))  # fmt: skip
 
 
 def _check_structure(trees: Sequence[_Run]) -> None:
