@@ -18,6 +18,7 @@ from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
+import psutil
 import pytest
 
 from tests.bad_input import case
@@ -50,26 +51,21 @@ def _start(args: list[str], cwd: Path) -> tuple[subprocess.Popen, list[str], thr
 
 
 def _children(pid: int) -> list[int]:
-    """The processes that the threads of ``pid`` started and have not yet waited for (Linux's
-    /proc)."""
-    found = []
-    for task in Path(f"/proc/{pid}/task").glob("*/children"):
-        try:
-            found += [int(c) for c in task.read_text().split()]
-        except (FileNotFoundError, ProcessLookupError):  # a thread that ended meanwhile
-            continue
-    return found
+    """The processes ``pid`` started and has not yet waited for."""
+    try:
+        return [c.pid for c in psutil.Process(pid).children()]
+    except psutil.NoSuchProcess:
+        return []
 
 
 def _ends_within(pid: int, seconds: float) -> bool:
     """Whether process ``pid`` (not this one's child) is gone or a zombie within ``seconds``."""
-    stat = Path(f"/proc/{pid}/stat")
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         try:
-            if stat.read_text().rsplit(")", 1)[1].split()[0] == "Z":
+            if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
                 return True
-        except FileNotFoundError:
+        except psutil.NoSuchProcess:
             return True
         time.sleep(0.01)
     return False
