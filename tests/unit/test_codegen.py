@@ -6,8 +6,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 import sympy as sp
 
+from trirotor.model.algebra import sym, symbol_array
 from trirotor.model.newton_euler import Program
 from trirotor.simulation.fast.codegen import LANES, generate_kernel
 
@@ -54,3 +56,40 @@ def test_both_variants_evaluate_the_program():
     _run(kernel.lanes, X.ravel(), G.ravel(), out)
     lanes = np.array([X[0] * X[1] + G[0], np.sin(X[1]) * X[2] + X[2] ** 3])
     np.testing.assert_allclose(out.reshape(2, LANES), lanes, rtol=1e-15)
+
+
+def test_a_table_read_at_a_computed_index_reads_that_row_alone():
+    """``sym.take`` of a leaf at an index computed from the state prints as one read per entry
+    of the row (``Entry``), in both variants, and evaluates to ``np.take`` of the table."""
+    x = sp.symbols("x_0:2", real=True)
+    nodes = symbol_array("n", (3,))
+    table = symbol_array("c", (4, 2))
+    i = sum((sym.where(x[0] >= node, 1, 0) for node in nodes), 0)  # 0..3
+    row = sym.take(table, i, axis=0)
+    program = Program(assignments=(), outputs=tuple(row * x[1]))
+    inputs = [("x", x), ("cp", [*nodes, *table.ravel()])]
+    kernel = generate_kernel("k", inputs, program, [("out", ["0", "1"])], "test")
+    assert kernel.source.count("cp[") == 3 + 2  # the nodes, then one read per row entry
+    assert kernel.lanes.count("* LANES + l]") == 2
+    rng = np.random.default_rng(5)
+    nv, cv = np.sort(rng.normal(size=3)), rng.normal(size=(4, 2))
+    xs = np.concatenate([nv, rng.normal(size=LANES - 3) * 2])  # on each node and between
+    expected = [np.take(cv, np.sum(s >= nv), axis=0) * 1.5 for s in xs]
+    for s, e in zip(xs, expected, strict=True):
+        out = np.empty(2)
+        _run(kernel.source, np.array([s, 1.5]), np.concatenate([nv, cv.ravel()]), out)
+        np.testing.assert_array_equal(out, e)
+    out = np.empty(2 * LANES)
+    X = np.stack([xs, np.full(LANES, 1.5)])
+    CP = np.repeat(np.concatenate([nv, cv.ravel()])[:, None], LANES, axis=1)
+    _run(kernel.lanes, X.ravel(), CP.ravel(), out)
+    np.testing.assert_array_equal(out.reshape(2, LANES).T, np.array(expected))
+
+
+def test_a_traced_law_reads_tables_from_its_leaves_alone():
+    x = sp.Symbol("x_0", real=True)
+    computed = symbol_array("c", (3,)) * 2.0
+    with pytest.raises(ValueError, match="only from a leaf of the controller"):
+        sym.take(computed, sym.where(x >= 0.0, 1, 0))
+    with pytest.raises(ValueError, match="take: axis must be None or 0"):
+        sym.take(symbol_array("c", (3, 2)), sym.where(x >= 0.0, 1, 0), axis=1)

@@ -47,12 +47,15 @@ __all__ = [
 ]
 
 
-def _hats(xp: Any, s: Any, nodes: Any) -> Any:
-    """Piecewise-linear interpolation weights of s on ``nodes`` (increasing; s clipped to them)."""
-    s = xp.clip(s, nodes[0], nodes[-1])
-    lo = xp.concatenate([nodes[:1] - 1.0, nodes[:-1]])
-    hi = xp.concatenate([nodes[1:], nodes[-1:] + 1.0])
-    return xp.clip(xp.minimum((s - lo) / (nodes - lo), (hi - s) / (hi - nodes)), 0.0, 1.0)
+def _corners(xp: Any, s: Any, nodes: Any) -> list[tuple[Any, Any]]:
+    """(node index, weight) pairs of the piecewise-linear interpolation of s on ``nodes``
+    (increasing; s clipped to them): the two ends of the interval holding s, or the one node."""
+    if nodes.shape[0] == 1:
+        return [(0, 1.0)]
+    i = sum((xp.where(s >= node, 1, 0) for node in nodes[1:-1]), 0)  # s in [n_i, n_i+1]
+    lo, hi = xp.take(nodes, i), xp.take(nodes, i + 1)
+    s = xp.clip(s, lo, hi)
+    return [(i, (hi - s) / (hi - lo)), (i + 1, (s - lo) / (hi - lo))]
 
 
 class ScheduledRecovery(Controller):
@@ -62,8 +65,9 @@ class ScheduledRecovery(Controller):
     z axis (psi_dot at the level frozen hovers; a plain state, which keeps the traced law small)
     and sigma the stopped rotors' mean absolute spin (they coast down by their drag, J_p / D_p,
     while the body spins up over (J_z + sum_w J_p) / (d_r + sum_w D_p), w working). u*, r*, K
-    are bilinear in p between the frozen hovers (:func:`frozen_hovers`), with clip and minimum
-    only, so the fast path traces the law. sat clips each deviation to ``limit``. C brakes each
+    are bilinear in p between the frozen hovers (:func:`frozen_hovers`): the four table entries
+    at the corners of p's cell, read at computed indices (``xp.take``), so the fast path traces
+    the law and its kernel reads those alone. sat clips each deviation to ``limit``. C brakes each
     rotor stopped on purpose to the failed rotors' lift-side speed h_i s_i: equal lift-side
     speeds give equal thrusts and, with both torques zero, stay equal, so C s vanishes once they
     match.
@@ -86,11 +90,17 @@ class ScheduledRecovery(Controller):
 
     def schedule(self, xp: Any, rate: Any, sigma: Any) -> tuple[Any, Any, Any]:
         """(K, r*, u*) at spin ``rate`` and stopped-rotor speed ``sigma``."""
-        w = _hats(xp, rate, self.rates)[:, None] * _hats(xp, sigma, self.speeds)[None, :]
-        w = w.reshape(-1)
         N, M, n, r = self.K.shape
-        K = (w @ self.K.reshape(N * M, n * r)).reshape(n, r)
-        return K, w @ self.r_star.reshape(N * M, r), w @ self.u_star.reshape(N * M, n)
+        tables = [t.reshape(N * M, -1) for t in (self.K, self.r_star, self.u_star)]
+        K, r_star, u_star = (
+            sum(
+                a * b * xp.take(t, i * M + j, axis=0)
+                for i, a in _corners(xp, rate, self.rates)
+                for j, b in _corners(xp, sigma, self.speeds)
+            )
+            for t in tables
+        )
+        return K.reshape(n, r), r_star, u_star
 
     def law(self, xp: Any, t: Any, x: Any, signals: Signals) -> Law:
         r, r_dot = signals.reference(1)

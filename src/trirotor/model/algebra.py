@@ -18,7 +18,15 @@ import jax
 import numpy as np
 import sympy as sp
 
-__all__ = ["SymbolicTwin", "is_symbolic", "leaf_values", "sym", "symbol_array", "symbolic_twin"]
+__all__ = [
+    "Entry",
+    "SymbolicTwin",
+    "is_symbolic",
+    "leaf_values",
+    "sym",
+    "symbol_array",
+    "symbolic_twin",
+]
 
 
 def _elementwise(function):
@@ -47,6 +55,26 @@ def _min(*args: sp.Expr) -> sp.Expr:
 def _max(*args: sp.Expr) -> sp.Expr:
     """max, unevaluated (see :func:`_min`)."""
     return sp.Max(*args, evaluate=False)
+
+
+class Entry(sp.Function):
+    """Entry(base, offset): the number ``offset`` places after the symbol ``base`` in the run of
+    symbols of one leaf (:func:`symbol_array`), with ``offset`` an integer-valued expression of
+    the state: a table read at a computed index, which the fast path prints as one array read
+    (:func:`SymbolicNamespace.take`)."""
+
+    nargs = 2
+    is_real = True
+
+
+def _leaf_run(a: np.ndarray) -> bool:
+    """Whether the symbols of ``a`` (row major) are consecutive symbols of one leaf."""
+    names = [getattr(e, "name", "") for e in a.ravel()]
+    heads = [n.rpartition("_") for n in names]
+    if not all(sep and index.isdigit() for _, sep, index in heads):
+        return False
+    first = int(heads[0][2])
+    return all(h == heads[0][0] and int(i) == first + k for k, (h, _, i) in enumerate(heads))
 
 
 class SymbolicNamespace:
@@ -96,6 +124,30 @@ class SymbolicNamespace:
     @staticmethod
     def zeros(shape: Any) -> np.ndarray:
         return np.full(shape, sp.Integer(0), dtype=object)
+
+    @staticmethod
+    def take(a: Any, index: Any, axis: int | None = None) -> Any:
+        """``jnp.take(a, index, axis)`` for a scalar integer-valued expression ``index`` and
+        axis None (a flattened) or 0: a table read at a computed index (:class:`Entry`), so the
+        kernel reads one row, not the table. ``a`` must hold a leaf's symbols in their order
+        (a leaf, reshaped or sliced by rows)."""
+        a = np.asarray(a, dtype=object)
+        if axis is None:
+            a = a.ravel()
+        elif axis != 0:
+            raise ValueError(f"take: axis must be None or 0 in a traced law, got {axis}")
+        index = sp.sympify(index)
+        if index.is_Integer:
+            return a[int(index)]
+        if not _leaf_run(a):
+            raise ValueError(
+                "take: a traced law reads a table at a computed index only from a leaf of the "
+                "controller (its symbols in order), not from computed values"
+            )
+        stride = int(np.prod(a.shape[1:], dtype=int))
+        first = np.asarray(a[0], dtype=object).ravel()
+        row = np.array([Entry(e, index * stride) for e in first], dtype=object)
+        return row[0] if a.ndim == 1 else row.reshape(a.shape[1:])
 
     @staticmethod
     def dot(a: Any, b: Any) -> Any:

@@ -27,6 +27,7 @@ import numpy as np
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
+from trirotor.model.algebra import Entry
 from trirotor.model.newton_euler import Program
 
 __all__ = ["LANES", "GeneratedKernel", "Invariants", "generate_invariants", "generate_kernel"]
@@ -40,7 +41,22 @@ it leaves the loop scalar: measured 30 ns against 9 ns per rhs evaluation at 16)
 
 class _Printer(PythonCodePrinter):
     """Floats as literals, small integer and half-integer powers as products (and a square
-    root), steps of clipped quantities."""
+    root), steps of clipped quantities, and table reads (:class:`Entry`) as array reads:
+    ``entries`` maps each element symbol of a 1-D input to (array, index), ``lanes`` prints
+    the reads of a lanes kernel (module doc)."""
+
+    def __init__(self, entries: dict[sp.Symbol, tuple[str, int]] | None = None, lanes=False):
+        super().__init__({"standard": "python3", "fully_qualified_modules": True})
+        self._entries = entries or {}
+        self._lanes = lanes
+
+    def _print_Entry(self, expr: Entry) -> str:
+        base, offset = expr.args
+        if base not in self._entries:
+            raise ValueError(f"Entry: {base} is not an element of a 1-D input of the kernel")
+        array, position = self._entries[base]
+        flat = f"{position} + int({self._print(offset)})"
+        return f"{array}[({flat}) * LANES + l]" if self._lanes else f"{array}[{flat}]"
 
     def _print_Rational(self, expr: sp.Rational) -> str:
         return repr(float(expr))
@@ -219,26 +235,39 @@ def generate_kernel(
     body = _ordered(list(replacements) + [(s, r) for (s, _), r in zip(kept, reduced, strict=False)])
     finals = reduced[len(kept) :]
     flops = sum(int(sp.count_ops(e)) for _, e in body) + sum(int(sp.count_ops(e)) for e in finals)
-    used = set().union(*(e.free_symbols for _, e in body), *(e.free_symbols for e in finals))
-    printer = _Printer({"standard": "python3", "fully_qualified_modules": True})
-    reads = []  # (local name, array, element index, grid shape; () for a scalar argument)
-    for array, symbols in inputs:
-        grid = np.asarray(symbols, dtype=object)
-        for index in np.ndindex(grid.shape):
-            if grid[index] in used and grid[index].name != array:
-                reads.append((grid[index].name, array, index, grid.shape))
+    entries = {
+        e: (array, i)
+        for array, symbols in inputs
+        if np.ndim(symbols) == 1
+        for i, e in enumerate(symbols)
+    }
     writes = []  # (array, element index, its output array's shape, expression)
     k = 0
     for array, indices in outputs:
         parsed = [tuple(int(i) for i in index.split(",")) for index in indices]
         shape = tuple(max(c) + 1 for c in zip(*parsed, strict=True)) if parsed else ()
         for index in parsed:
-            writes.append((array, index, shape, printer.doprint(finals[k])))
+            writes.append((array, index, shape, finals[k]))
             k += 1
-    assigned = [f"{s.name} = {printer.doprint(e)}" for s, e in body]
+
+    def printed(lanes: bool) -> tuple[list[str], list[str]]:
+        """The assignments and the written expressions, as text."""
+        printer = _Printer(entries, lanes)
+        return (
+            [f"{s.name} = {printer.doprint(e)}" for s, e in body],
+            [printer.doprint(e) for *_, e in writes],
+        )
+
+    texts = {lanes: printed(lanes) for lanes in (False, True)}
     # An element read once is read where it is used: numba's lowering grows faster than the
-    # number of named locals (a recovery table's law reads thousands of gains, once each).
-    uses = Counter(_NAME.findall("\n".join(assigned + [e for *_, e in writes])))
+    # number of named locals. One not read at all (the first of a table read by Entry) is left.
+    uses = Counter(_NAME.findall("\n".join(texts[False][0] + texts[False][1])))
+    reads = []  # (local name, array, element index, grid shape; () for a scalar argument)
+    for array, symbols in inputs:
+        grid = np.asarray(symbols, dtype=object)
+        for index in np.ndindex(grid.shape):
+            if uses[grid[index].name] and grid[index].name != array:
+                reads.append((grid[index].name, array, index, grid.shape))
     once = {local for local, *_ in reads if uses[local] == 1}
 
     def element(index: tuple[int, ...], shape: tuple[int, ...], lanes: bool) -> str:
@@ -262,8 +291,12 @@ def generate_kernel(
         def read(text: str) -> str:
             return _NAME.sub(lambda m: inline.get(m[0], m[0]), text) if inline else text
 
+        assigned, written = texts[lanes]
         lines += [pad + read(a) for a in assigned]
-        lines += [f"{pad}{a}{element(i, sh, lanes)} = {read(e)}" for a, i, sh, e in writes]
+        lines += [
+            f"{pad}{a}{element(i, sh, lanes)} = {read(e)}"
+            for (a, i, sh, _), e in zip(writes, written, strict=True)
+        ]
         return "\n".join(lines) + "\n"
 
     args = ", ".join([a for a, _ in inputs] + [a for a, _ in outputs])
@@ -285,7 +318,7 @@ def generate_invariants(name: str, invariants: Invariants, doc: str) -> str:
     replacements, reduced = sp.cse(
         [e for _, e in derived], symbols=sp.numbered_symbols("w"), optimizations=None
     )
-    printer = _Printer({"standard": "python3", "fully_qualified_modules": True})
+    printer = _Printer()
     n = len(invariants.parameters)
     lines = [f"def {name}(p):", f'    """{doc}"""', f"    q = np.empty({n + len(derived)})"]
     lines.append(f"    q[:{n}] = p")
