@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -175,6 +176,7 @@ def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_
 _FIRST_RUN = """
 import json
 import os
+import shutil
 import pathlib
 import time
 import numpy as np
@@ -197,13 +199,16 @@ print(json.dumps({"finite": bool(np.isfinite(out).all()),
 """
 
 
-@pytest.mark.slow  # two processes generate the module, and one compiles its rhs kernel (~15 s)
-def test_two_processes_compile_a_module_once(tmp_path):
-    """Two processes that first need the same kernel at the same time, from an empty cache: one
-    compiles it, the other waits on the entry's lock (``CompiledModel.run``, the route of every
-    simulation) and loads what it wrote. The rhs kernel stands for every entry: it compiles in
-    about a second where the serial integrator takes half a minute, so the processes meet at a
-    barrier before they call it (without the lock, both compile)."""
+@pytest.mark.slow  # two processes import the module, and one compiles its rhs kernel (~5 s)
+def test_two_processes_compile_a_module_once(tmp_path, kernel_cache):
+    """Two processes that first need the same kernel at the same time, from an empty numba
+    cache: one compiles it, the other waits on the entry's lock (``CompiledModel.run``, the route
+    of every simulation) and loads what it wrote. The rhs kernel stands for every entry: it
+    compiles in about a second where the serial integrator takes half a minute, so the
+    processes meet at a barrier before they call it (without the lock, both compile). The
+    module's source is this run's (generated once per run), copied to a folder of its own."""
+    source = compile_model(QuaternionModel(preset("paper"))).path
+    shutil.copy(source, tmp_path / source.name)
     (tmp_path / "barrier").mkdir()
     env = {**os.environ, "TRIROTOR_CACHE_DIR": str(tmp_path), "BARRIER": str(tmp_path / "barrier")}
     procs = [
