@@ -61,7 +61,7 @@ def _read(name: str, folder: Path = _HERE) -> str:
     return (folder / f"{name}.py").read_text(encoding="utf-8")
 
 
-def _key(n_rotors: int, reaction: str, rotor_drag: str, extra: tuple[str, ...]) -> str:
+def _key(n_rotors: int, reaction: str, rotor_drag: str, extra: tuple[str, ...], code: str) -> str:
     inputs = {
         "generator": GENERATOR_VERSION,
         "n_rotors": n_rotors,
@@ -74,6 +74,7 @@ def _key(n_rotors: int, reaction: str, rotor_drag: str, extra: tuple[str, ...]) 
         | {name: _read(name, _MODEL) for name in _MODEL_SOURCES}
         | {f"control.{name}": _read(name, _CONTROL) for name in _CONTROL_SOURCES},
         "extra_laws": list(extra),
+        "extra_law_code": code,
     }
     text = json.dumps(inputs, sort_keys=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
@@ -351,20 +352,19 @@ def _import(path: Path, name: str) -> ModuleType:
     return module
 
 
-_EXTRA_LAWS: dict[str, Any] = {}
-"""Controllers by law key, whose structures have modules of their own (see compile_model)."""
+_EXTRA_LAWS: dict[tuple[str, str], Any] = {}
+"""Controllers by (law key, law code), whose structures have modules of their own."""
 
 
 @functools.cache
-def _compile(
-    n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, folder: str, extra: tuple[str, ...]
-) -> CompiledModel:
-    key = _key(n_rotors, reaction, rotor_drag, extra)
+def _compile(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, folder: str,
+             extra: tuple[str, ...], code: str) -> CompiledModel:  # fmt: skip
+    key = _key(n_rotors, reaction, rotor_drag, extra, code)
     name = f"trirotor_kernels_n{n_rotors}_{reaction}_{rotor_drag}_{key}"
     path = Path(folder) / f"{name}.py"
     generated = not path.exists()
     if generated:
-        laws = tuple(_EXTRA_LAWS[k] for k in extra)
+        laws = tuple(_EXTRA_LAWS[k, code] for k in extra)
         source, _ = kernel_source(n_rotors, reaction, rotor_drag, laws)
         _write_once(path, source)
     return CompiledModel(n_rotors, reaction, rotor_drag, path, _import(path, name), generated)
@@ -380,9 +380,10 @@ def compile_model(
     """The kernel module for ``model`` (or a rotor count and conventions), generated on first use.
 
     The module holds the built-in laws; ``controller``, if its structure is not one of them,
-    selects a module that holds its law alone (generated once per structure). numba compiles
-    each kernel on its first call (:meth:`CompiledModel.run`); :func:`warm_up` does it ahead."""
-    from trirotor.simulation.fast.lowering import builtin_keys, law_key
+    selects a module that holds its law alone (once per structure and law code, ``law_code``).
+    numba compiles each kernel on its first call (:meth:`CompiledModel.run`); :func:`warm_up`
+    does it ahead."""
+    from trirotor.simulation.fast.lowering import builtin_keys, law_code, law_key
 
     if isinstance(model, RotorcraftModel):
         n, reaction, rotor_drag = model.n_inputs, model.reaction, model.rotor_drag
@@ -392,9 +393,8 @@ def compile_model(
     if n < 1:
         raise ValueError(f"n_rotors: must be >= 1, got {n}")
     extra: tuple[str, ...] = ()
-    if controller is not None:
-        key = law_key(controller)
-        if key not in builtin_keys(n):  # traced on generation, which refuses what it cannot
-            _EXTRA_LAWS.setdefault(key, controller)
-            extra = (key,)
-    return _compile(n, reaction, rotor_drag, str(cache_dir().resolve()), extra)
+    code = ""
+    if controller is not None and (key := law_key(controller)) not in builtin_keys(n):
+        extra, code = (key,), law_code(controller)  # traced on generation, which refuses
+        _EXTRA_LAWS.setdefault((key, code), controller)  # what it cannot
+    return _compile(n, reaction, rotor_drag, str(cache_dir().resolve()), extra, code)

@@ -17,8 +17,14 @@ which holds that law alone (numba compiles only it).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import hashlib
+import inspect
+import marshal
+import sys
 from dataclasses import dataclass
+from types import FunctionType
 from typing import Any
 
 import equinox as eqx
@@ -45,6 +51,7 @@ __all__ = [
     "builtin_keys",
     "builtin_laws",
     "kept_leaf",
+    "law_code",
     "law_key",
     "lower_law",
     "trace_law",
@@ -69,6 +76,51 @@ def law_key(controller: Controller) -> str:
     leaves, treedef = jax.tree.flatten(controller, is_leaf=kept_leaf)
     shapes = [None if kept_leaf(leaf) else np.shape(leaf) for leaf in leaves]
     return f"{type(controller).__name__}:{treedef}:{shapes}"
+
+
+def law_code(controller: Controller) -> str:
+    """A digest of the code that defines ``controller``'s law: the source of the module of every
+    class and function in its pytree (helpers beside a law count). A generated module of a law
+    structure is keyed on it as well as on :func:`law_key`, so that a law edited since its kernel
+    was cached gets a kernel of the new code, not the cached one."""
+    found: set[Any] = set()
+
+    def visit(node: Any) -> None:
+        if isinstance(node, eqx.Module) and not isinstance(node, RotorcraftModel):
+            found.update(c for c in type(node).__mro__ if c.__module__.split(".")[0] != "equinox")
+            for f in dataclasses.fields(node):
+                visit(getattr(node, f.name))
+        elif isinstance(node, list | tuple):
+            for v in node:
+                visit(v)
+        elif isinstance(node, dict):
+            for v in node.values():
+                visit(v)
+        elif isinstance(node, FunctionType):
+            found.add(node)
+
+    visit(controller)
+    texts = sorted({_code(obj) for obj in found if obj is not object})
+    return hashlib.sha256("\n".join(texts).encode()).hexdigest()[:20]
+
+
+@functools.cache
+def _code(obj: Any) -> str:
+    """The source of ``obj``'s module (of ``obj`` alone where the module has none, as in a
+    notebook), or the bytecode of its functions where no source is found; and the values its
+    functions close over (a class made by a factory function)."""
+    functions = [obj] if isinstance(obj, FunctionType) else list(vars(obj).values())
+    functions = [f for f in functions if isinstance(f, FunctionType)]
+    cells = [c.cell_contents for f in functions for c in f.__closure__ or ()]
+    closed = "".join(
+        np.asarray(v).tobytes().hex() if hasattr(v, "shape") else repr(v) for v in cells
+    )
+    for target in (sys.modules.get(obj.__module__), obj):
+        try:
+            return inspect.getsource(target) + closed
+        except (OSError, TypeError):
+            continue
+    return "".join(marshal.dumps(f.__code__).hex() for f in functions) + closed
 
 
 class SymbolicSignals:
