@@ -60,21 +60,24 @@ def test_both_variants_evaluate_the_program():
 
 def test_a_table_read_at_a_computed_index_reads_that_row_alone():
     """``sym.take`` of a leaf at an index computed from the state prints as one read per entry
-    of the row (``Entry``), in both variants, and evaluates to ``np.take`` of the table."""
+    of the row (``Entry``), in both variants, and evaluates to ``np.take(..., mode="clip")`` of
+    the table: an index beyond it reads its first or last row."""
     x = sp.symbols("x_0:2", real=True)
     nodes = symbol_array("n", (3,))
-    table = symbol_array("c", (4, 2))
-    i = sum((sym.where(x[0] >= node, 1, 0) for node in nodes), 0)  # 0..3
-    row = sym.take(table, i, axis=0)
+    table = symbol_array("c", (3, 2))
+    i = sum((sym.where(x[0] >= node, 2, 0) for node in nodes), -1)  # -1, 1, 3, 5
+    row = sym.take(table, i, axis=0, mode="clip")
     program = Program(assignments=(), outputs=tuple(row * x[1]))
     inputs = [("x", x), ("cp", [*nodes, *table.ravel()])]
     kernel = generate_kernel("k", inputs, program, [("out", ["0", "1"])], "test")
     assert kernel.source.count("cp[") == 3 + 2  # the nodes, then one read per row entry
     assert kernel.lanes.count("* LANES + l]") == 2
     rng = np.random.default_rng(5)
-    nv, cv = np.sort(rng.normal(size=3)), rng.normal(size=(4, 2))
+    nv, cv = np.sort(rng.normal(size=3)), rng.normal(size=(3, 2))
     xs = np.concatenate([nv, rng.normal(size=LANES - 3) * 2])  # on each node and between
-    expected = [np.take(cv, np.sum(s >= nv), axis=0) * 1.5 for s in xs]
+    index = [2 * np.sum(s >= nv) - 1 for s in xs]
+    assert {-1, 5} <= set(index)  # beyond the table on both sides
+    expected = [np.take(cv, k, axis=0, mode="clip") * 1.5 for k in index]
     for s, e in zip(xs, expected, strict=True):
         out = np.empty(2)
         _run(kernel.source, np.array([s, 1.5]), np.concatenate([nv, cv.ravel()]), out)
@@ -86,10 +89,13 @@ def test_a_table_read_at_a_computed_index_reads_that_row_alone():
     np.testing.assert_array_equal(out.reshape(2, LANES).T, np.array(expected))
 
 
-def test_a_traced_law_reads_tables_from_its_leaves_alone():
+def test_a_traced_law_reads_tables_from_its_leaves_alone_and_clipped():
     x = sp.Symbol("x_0", real=True)
+    index = sym.where(x >= 0.0, 1, 0)
     computed = symbol_array("c", (3,)) * 2.0
     with pytest.raises(ValueError, match="only from a leaf of the controller"):
-        sym.take(computed, sym.where(x >= 0.0, 1, 0))
+        sym.take(computed, index, mode="clip")
     with pytest.raises(ValueError, match="take: axis must be None or 0"):
-        sym.take(symbol_array("c", (3, 2)), sym.where(x >= 0.0, 1, 0), axis=1)
+        sym.take(symbol_array("c", (3, 2)), index, axis=1, mode="clip")
+    with pytest.raises(ValueError, match='with mode="clip", got mode=None'):
+        sym.take(symbol_array("c", (3,)), index)

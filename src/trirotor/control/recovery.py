@@ -53,7 +53,7 @@ def _corners(xp: Any, s: Any, nodes: Any) -> list[tuple[Any, Any]]:
     if nodes.shape[0] == 1:
         return [(0, 1.0)]
     i = sum((xp.where(s >= node, 1, 0) for node in nodes[1:-1]), 0)  # s in [n_i, n_i+1]
-    lo, hi = xp.take(nodes, i), xp.take(nodes, i + 1)
+    lo, hi = xp.take(nodes, i, mode="clip"), xp.take(nodes, i + 1, mode="clip")
     s = xp.clip(s, lo, hi)
     return [(i, (hi - s) / (hi - lo)), (i + 1, (s - lo) / (hi - lo))]
 
@@ -94,7 +94,7 @@ class ScheduledRecovery(Controller):
         tables = [t.reshape(N * M, -1) for t in (self.K, self.r_star, self.u_star)]
         K, r_star, u_star = (
             sum(
-                a * b * xp.take(t, i * M + j, axis=0)
+                a * b * xp.take(t, i * M + j, axis=0, mode="clip")
                 for i, a in _corners(xp, rate, self.rates)
                 for j, b in _corners(xp, sigma, self.speeds)
             )

@@ -58,12 +58,12 @@ def _max(*args: sp.Expr) -> sp.Expr:
 
 
 class Entry(sp.Function):
-    """Entry(base, offset): the number ``offset`` places after the symbol ``base`` in the run of
-    symbols of one leaf (:func:`symbol_array`), with ``offset`` an integer-valued expression of
-    the state: a table read at a computed index, which the fast path prints as one array read
-    (:func:`SymbolicNamespace.take`)."""
+    """Entry(base, index, rows, stride): in the run of symbols of one leaf (:func:`symbol_array`)
+    that starts at the symbol ``base``, the one ``clip(index, 0, rows - 1) * stride`` places
+    after it, ``index`` an integer-valued expression of the state: a table read at a computed
+    index, which the fast path prints as one array read (:func:`SymbolicNamespace.take`)."""
 
-    nargs = 2
+    nargs = 4
     is_real = True
 
 
@@ -126,11 +126,13 @@ class SymbolicNamespace:
         return np.full(shape, sp.Integer(0), dtype=object)
 
     @staticmethod
-    def take(a: Any, index: Any, axis: int | None = None) -> Any:
-        """``jnp.take(a, index, axis)`` for a scalar integer-valued expression ``index`` and
-        axis None (a flattened) or 0: a table read at a computed index (:class:`Entry`), so the
-        kernel reads one row, not the table. ``a`` must hold a leaf's symbols in their order
-        (a leaf, reshaped or sliced by rows)."""
+    def take(a: Any, index: Any, axis: int | None = None, mode: str | None = None) -> Any:
+        """``jnp.take(a, index, axis, mode="clip")`` for a scalar integer-valued expression
+        ``index`` and axis None (a flattened) or 0: a table read at a computed index
+        (:class:`Entry`), so the kernel reads one row, not the table. ``a`` must hold a leaf's
+        symbols in their order (a leaf, reshaped or sliced by rows), and ``mode`` be "clip" (an
+        index beyond the table reads its first or last row, on both backends; JAX's default,
+        NaN, has no kernel counterpart)."""
         a = np.asarray(a, dtype=object)
         if axis is None:
             a = a.ravel()
@@ -139,6 +141,11 @@ class SymbolicNamespace:
         index = sp.sympify(index)
         if index.is_Integer:
             return a[int(index)]
+        if mode != "clip":
+            raise ValueError(
+                f'take: a traced law reads a table at a computed index with mode="clip", got '
+                f"mode={mode!r}"
+            )
         if not _leaf_run(a):
             raise ValueError(
                 "take: a traced law reads a table at a computed index only from a leaf of the "
@@ -146,7 +153,7 @@ class SymbolicNamespace:
             )
         stride = int(np.prod(a.shape[1:], dtype=int))
         first = np.asarray(a[0], dtype=object).ravel()
-        row = np.array([Entry(e, index * stride) for e in first], dtype=object)
+        row = np.array([Entry(e, index, a.shape[0], stride) for e in first], dtype=object)
         return row[0] if a.ndim == 1 else row.reshape(a.shape[1:])
 
     @staticmethod

@@ -51,11 +51,12 @@ class _Printer(PythonCodePrinter):
         self._lanes = lanes
 
     def _print_Entry(self, expr: Entry) -> str:
-        base, offset = expr.args
+        base, index, rows, stride = expr.args
         if base not in self._entries:
             raise ValueError(f"Entry: {base} is not an element of a 1-D input of the kernel")
         array, position = self._entries[base]
-        flat = f"{position} + int({self._print(offset)})"
+        row = f"min(max(int({self._print(index)}), 0), {int(rows) - 1})"
+        flat = f"{position} + {row} * {int(stride)}"
         return f"{array}[({flat}) * LANES + l]" if self._lanes else f"{array}[{flat}]"
 
     def _print_Rational(self, expr: sp.Rational) -> str:
