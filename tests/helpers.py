@@ -7,7 +7,13 @@ helpers' contract (tests compare against bounds found with these numbers).
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
 import itertools
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from types import ModuleType
 
 import jax.numpy as jnp
 import numpy as np
@@ -115,3 +121,19 @@ def spinning_start(af):
         ]
     )
     return xe, quaternion_state_from_euler_state(xe)
+
+
+@contextlib.contextmanager
+def user_module(path: Path, source: str) -> Iterator[ModuleType]:
+    """``source`` written to ``path`` and imported as a new module of the file's name, as a user's
+    file is by another process; in ``sys.modules`` while the block runs."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[path.stem] = module
+    try:
+        spec.loader.exec_module(module)
+        yield module
+    finally:
+        del sys.modules[path.stem]

@@ -3,12 +3,10 @@ generated module is keyed on the law's code (``law_code``), not only on its stru
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
 
+from tests.helpers import user_module
 from trirotor import QuaternionModel, preset
 from trirotor.control.references import SetPoint
 from trirotor.simulation.fast import compile_model
@@ -39,17 +37,10 @@ def test_an_edited_law_runs_as_edited_on_the_kernels(tmp_path, kernel_cache):
         ("self.gain * x[13:]", x[13:]),
         ("-2.0 * self.gain * x[13:]", -2 * x[13:]),
     ):
-        path.write_text(LAW.format(torques=torques))  # the user edits the file, runs again
-        spec = importlib.util.spec_from_file_location("user_laws", path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["user_laws"] = module
-        try:
-            spec.loader.exec_module(module)
-            push = module.Push(reference=SetPoint([0.0, 0.0, 0.0]), gain=np.ones(3))
+        with user_module(path, LAW.format(torques=torques)) as m:  # the user edits the file
+            push = m.Push(reference=SetPoint([0.0, 0.0, 0.0]), gain=np.ones(3))
             kernels = compile_model(model, controller=push)
             np.testing.assert_array_equal(kernels.lower(push)(0.0, x), expected)
             np.testing.assert_array_equal(np.asarray(push(0.0, x)), expected)  # as in JAX
-        finally:
-            del sys.modules["user_laws"]
         paths.append(kernels.path)
     assert paths[0] != paths[1] and paths[0].parent == paths[1].parent == kernel_cache

@@ -3,18 +3,18 @@ cached gets a new module, the same code the cached one, wherever the law is defi
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 import textwrap
 
 import numpy as np
 
+from tests.helpers import user_module
 from trirotor.control.base import Controller, Law
 from trirotor.control.references import Reference, SetPoint
 from trirotor.simulation.fast.lowering import law_code, law_key
 
 LAW = """
 import numpy as np
+from tests.helpers import user_module
 from trirotor.control.base import Controller, Law
 from trirotor.control.references import Reference
 
@@ -35,18 +35,9 @@ class Push(Controller):
 def _push(folder, torques: str, helper: str = "x") -> tuple[str, str]:
     """(law_key, law_code) of ``Push`` from a module ``user_laws`` in ``folder`` (a user's file,
     imported anew, as by another process)."""
-    folder.mkdir(exist_ok=True)
-    path = folder / "user_laws.py"
-    path.write_text(LAW.format(torques=torques, helper=helper))
-    spec = importlib.util.spec_from_file_location("user_laws", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["user_laws"] = module
-    try:
-        spec.loader.exec_module(module)
-        push = module.Push(reference=SetPoint([0.0, 0.0, 0.0]), gain=np.ones(3))
+    with user_module(folder / "user_laws.py", LAW.format(torques=torques, helper=helper)) as m:
+        push = m.Push(reference=SetPoint([0.0, 0.0, 0.0]), gain=np.ones(3))
         return law_key(push), law_code(push)
-    finally:
-        del sys.modules["user_laws"]
 
 
 def test_a_law_edited_in_its_file_has_another_code_the_same_file_the_same(tmp_path):

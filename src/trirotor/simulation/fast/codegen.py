@@ -45,7 +45,9 @@ class _Printer(PythonCodePrinter):
     ``entries`` maps each element symbol of a 1-D input to (array, index), ``lanes`` prints
     the reads of a lanes kernel (module doc)."""
 
-    def __init__(self, entries: dict[sp.Symbol, tuple[str, int]] | None = None, lanes=False):
+    def __init__(
+        self, entries: dict[sp.Symbol, tuple[str, int]] | None = None, lanes: bool = False
+    ):
         super().__init__({"standard": "python3", "fully_qualified_modules": True})
         self._entries = entries or {}
         self._lanes = lanes

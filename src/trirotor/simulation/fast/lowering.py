@@ -87,7 +87,7 @@ def law_code(controller: Controller) -> str:
 
     def visit(node: Any) -> None:
         if isinstance(node, eqx.Module) and not isinstance(node, RotorcraftModel):
-            found.update(c for c in type(node).__mro__ if c.__module__.split(".")[0] != "equinox")
+            found.update(c for c in type(node).__mro__ if _defines_law(c))
             for f in dataclasses.fields(node):
                 visit(getattr(node, f.name))
         elif isinstance(node, list | tuple):
@@ -100,8 +100,13 @@ def law_code(controller: Controller) -> str:
             found.add(node)
 
     visit(controller)
-    texts = sorted({_code(obj) for obj in found if obj is not object})
+    texts = sorted({_code(obj) for obj in found})
     return hashlib.sha256("\n".join(texts).encode()).hexdigest()[:20]
+
+
+def _defines_law(cls: type) -> bool:
+    """A module class of the law's own (not equinox's base classes)."""
+    return issubclass(cls, eqx.Module) and cls.__module__.split(".")[0] != "equinox"
 
 
 @functools.cache
