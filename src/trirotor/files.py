@@ -27,6 +27,7 @@ __all__ = [
     "temporary_folder",
     "user_cache_dir",
     "write_text_atomic",
+    "write_text_once",
 ]
 
 
@@ -194,3 +195,27 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     with temporary_file(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return path
+
+
+def write_text_once(path: str | os.PathLike[str], text: str) -> bool:
+    """Create ``path`` with ``text`` unless it exists: readers see no file or the whole text, and
+    an existing file is never replaced (of concurrent writers, the first to finish stays). True
+    if this call created it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    remove_leftovers(path)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=_prefix(path), suffix=path.suffix)
+    tmp = Path(name)
+    _PENDING.add(tmp)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())
+        try:
+            os.link(tmp, path)
+        except FileExistsError:
+            return False
+        return True
+    finally:
+        _PENDING.discard(tmp)
+        tmp.unlink(missing_ok=True)

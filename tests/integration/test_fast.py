@@ -137,7 +137,7 @@ def test_batch_equals_single_runs(h2_spiral, rng):
 def test_a_jax_start_runs_on_the_kernel_a_numpy_start_compiled(h2_spiral):
     """x0 as a JAX array (``np.asarray`` of it is read-only, another numba signature) runs on the
     serial kernel a NumPy start compiled, with the same result: no second compile of the
-    integrator (about 17 s)."""
+    integrator (about 17 s); so does ``CompiledModel.F`` of JAX arrays."""
     plant, controller, x0 = h2_spiral
     options = {"saveat": 3, "backend": "numba", "solver": "rk4", "dt": 1e-3}
     own = simulate(plant, controller, np.array(x0), (0.0, 0.01), **options)
@@ -146,6 +146,12 @@ def test_a_jax_start_runs_on_the_kernel_a_numpy_start_compiled(h2_spiral):
     shared = simulate(plant, controller, jnp.asarray(x0), (0.0, 0.01), **options)
     assert list(serial.overloads) == signatures
     np.testing.assert_array_equal(shared.x, own.x)
+    kernels = compile_model(plant)  # and F(x, u; p) of JAX arrays: the rhs a NumPy call compiled
+    x, u, p = np.array(x0), np.array([0.01, -0.02, 0.03]), kernels.parameters(plant.airframe)
+    rate = kernels.F(x, u, p)
+    rhs = list(kernels.rhs.overloads)
+    np.testing.assert_array_equal(kernels.F(*map(jnp.asarray, (x, u, p))), rate)
+    assert list(kernels.rhs.overloads) == rhs
 
 
 @pytest.mark.slow  # the second process compiles the module unless the run has (~45 s)

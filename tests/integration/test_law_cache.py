@@ -3,6 +3,7 @@ generated module is keyed on the law's code (``law_code``), not only on its stru
 
 from __future__ import annotations
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -41,6 +42,9 @@ def test_an_edited_law_runs_as_edited_on_the_kernels(tmp_path, kernel_cache):
             push = m.Push(reference=SetPoint([0.0, 0.0, 0.0]), gain=np.ones(3))
             kernels = compile_model(model, controller=push)
             np.testing.assert_array_equal(kernels.lower(push)(0.0, x), expected)
+            control = list(kernels.module.control.overloads)  # a JAX state: the same signature
+            np.testing.assert_array_equal(kernels.lower(push)(0.0, jnp.asarray(x)), expected)
+            assert list(kernels.module.control.overloads) == control
             np.testing.assert_array_equal(np.asarray(push(0.0, x)), expected)  # as in JAX
         paths.append(kernels.path)
     assert paths[0] != paths[1] and paths[0].parent == paths[1].parent == kernel_cache

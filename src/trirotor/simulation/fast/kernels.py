@@ -20,7 +20,6 @@ import importlib.util
 import json
 import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -31,14 +30,21 @@ import numpy as np
 import sympy as sp
 from filelock import FileLock
 
-from trirotor.files import user_cache_dir
+from trirotor.files import user_cache_dir, write_text_once
 from trirotor.model import parameters
 from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions
 from trirotor.model.dynamics import Reaction, RotorcraftModel, RotorDrag
 from trirotor.simulation.fast.references import REFERENCE_SIZE
 
-__all__ = ["CompiledModel", "LoweredController", "cache_dir", "compile_model", "kernel_source"]
+__all__ = [
+    "CompiledModel",
+    "LoweredController",
+    "cache_dir",
+    "compile_model",
+    "kernel_array",
+    "kernel_source",
+]
 
 GENERATOR_VERSION = 4
 _HERE = Path(__file__).parent
@@ -191,17 +197,11 @@ def kernel_source(
     return source, flops
 
 
-def _write_once(path: Path, text: str) -> None:
-    """Create ``path`` with ``text`` unless it exists (atomic; a concurrent writer wins)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        with contextlib.suppress(FileExistsError):  # an existing file is never replaced
-            os.link(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
+def kernel_array(a: Any) -> np.ndarray:
+    """``a`` as the kernels' one array type: a float64 ndarray, C-contiguous, aligned and
+    writable. A read-only array (``np.asarray`` of a JAX array) is another numba signature, and
+    would compile the kernel again."""
+    return np.require(a, dtype=np.float64, requirements=["C", "W", "A", "E"])
 
 
 @dataclass(frozen=True)
@@ -249,7 +249,7 @@ class CompiledModel:
     def F(self, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         """x_dot = F(x, u; p) (a convenience wrapper of :attr:`rhs`)."""
         out = np.empty(13 + self.n_rotors)
-        self.rhs(np.asarray(x, dtype=np.float64), np.asarray(u, dtype=np.float64), p, out)
+        self.rhs(kernel_array(x), kernel_array(u), kernel_array(p), out)
         return out
 
     def run(self, entry: str, *args: Any) -> Any:
@@ -325,7 +325,7 @@ class LoweredController:
 
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         """u(t, x) by the kernel (for checks; simulations call it inside the integrator)."""
-        x = np.asarray(x, dtype=np.float64)
+        x = kernel_array(x)
         n = x.shape[0] - 13
         module = self.kernels.module
         u = np.empty(n)
@@ -366,7 +366,7 @@ def _compile(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, folder: s
     if generated:
         laws = tuple(_EXTRA_LAWS[k, code] for k in extra)
         source, _ = kernel_source(n_rotors, reaction, rotor_drag, laws)
-        _write_once(path, source)
+        write_text_once(path, source)
     return CompiledModel(n_rotors, reaction, rotor_drag, path, _import(path, name), generated)
 
 

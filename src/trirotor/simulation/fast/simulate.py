@@ -19,7 +19,12 @@ import numpy as np
 
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.faults import FaultedPlant
-from trirotor.simulation.fast.kernels import CompiledModel, LoweredController, compile_model
+from trirotor.simulation.fast.kernels import (
+    CompiledModel,
+    LoweredController,
+    compile_model,
+    kernel_array,
+)
 from trirotor.simulation.fast.tableaus import METHODS, RK4
 from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajectory
 from trirotor.simulation.steps import fixed_step_count
@@ -43,13 +48,6 @@ def _clip_floor(t1: float) -> float:
     for _ in range(100):
         c = float(np.nextafter(c, -math.inf))
     return c
-
-
-def _kernel_array(a: Any) -> np.ndarray:
-    """``a`` as the kernels' one array type: a float64 ndarray, C-contiguous, aligned and
-    writable. A read-only array (``np.asarray`` of a JAX array) is another numba signature, and
-    would compile the whole integrator again."""
-    return np.require(a, dtype=np.float64, requirements=["C", "W", "A", "E"])
 
 
 def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
@@ -116,11 +114,11 @@ def run_batch(
         "count": np.zeros(N, dtype=np.int64),
         "stats": np.zeros((N, 3), dtype=np.int64),
     }
-    x0s, ps, cps, limits = map(_kernel_array, (x0s, ps, cps, limits))
+    x0s, ps, cps, limits = map(kernel_array, (x0s, ps, cps, limits))
     kind = int(lowered.kind)
     method_args = (
-        _kernel_array(ts),
-        _kernel_array(jumps),
+        kernel_array(ts),
+        kernel_array(jumps),
         int(method.code),
         method.a,
         method.b,

@@ -1,10 +1,11 @@
-"""The kernel cache's source files: written whole, once, whoever writes first."""
+"""``write_text_once``, as the kernel cache writes its generated sources: whole, once, whoever
+writes first."""
 
 from __future__ import annotations
 
 import threading
 
-from trirotor.simulation.fast.kernels import _write_once
+from trirotor.files import write_text_once
 
 
 def test_concurrent_writers_leave_one_whole_source_and_no_temporary_file(tmp_path):
@@ -13,10 +14,11 @@ def test_concurrent_writers_leave_one_whole_source_and_no_temporary_file(tmp_pat
     path = tmp_path / "kernels" / "module.py"
     texts = [f"# writer {k}\n" + "x = 1\n" * 170_000 for k in range(8)]
     start = threading.Barrier(len(texts))
+    created: list[bool] = []
 
     def write(text: str) -> None:
         start.wait()
-        _write_once(path, text)
+        created.append(write_text_once(path, text))
 
     threads = [threading.Thread(target=write, args=(t,)) for t in texts]
     for t in threads:
@@ -24,7 +26,7 @@ def test_concurrent_writers_leave_one_whole_source_and_no_temporary_file(tmp_pat
     for t in threads:
         t.join()
     first = path.read_text()
-    assert first in texts
-    _write_once(path, "# a later writer\n")
+    assert first in texts and sorted(created) == [False] * 7 + [True]
+    assert not write_text_once(path, "# a later writer\n")
     assert path.read_text() == first
     assert [p.name for p in path.parent.iterdir()] == ["module.py"]
