@@ -132,10 +132,8 @@ def remove_pending() -> None:
 
 
 @contextlib.contextmanager
-def temporary_file(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """A temporary file beside ``path`` (mode as the umask allows) that becomes ``path`` when the
-    block ends without an exception, and is removed otherwise."""
-    path = Path(path)
+def _temporary_beside(path: Path) -> Iterator[Path]:
+    """A temporary file beside ``path`` (mode as the umask allows), removed when the block ends."""
     remove_leftovers(path)
     fd, name = tempfile.mkstemp(dir=path.parent, prefix=_prefix(path), suffix=path.suffix)
     tmp = Path(name)
@@ -144,10 +142,19 @@ def temporary_file(path: str | os.PathLike[str]) -> Iterator[Path]:
         os.close(fd)
         os.chmod(tmp, 0o666 & ~_umask())
         yield tmp
-        os.replace(tmp, path)
     finally:
         _PENDING.discard(tmp)
         tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def temporary_file(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """A temporary file beside ``path`` (mode as the umask allows) that becomes ``path`` when the
+    block ends without an exception, and is removed otherwise."""
+    path = Path(path)
+    with _temporary_beside(path) as tmp:
+        yield tmp
+        os.replace(tmp, path)
 
 
 @contextlib.contextmanager
@@ -203,19 +210,10 @@ def write_text_once(path: str | os.PathLike[str], text: str) -> bool:
     if this call created it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    remove_leftovers(path)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=_prefix(path), suffix=path.suffix)
-    tmp = Path(name)
-    _PENDING.add(tmp)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())
+    with _temporary_beside(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
         try:
             os.link(tmp, path)
         except FileExistsError:
             return False
         return True
-    finally:
-        _PENDING.discard(tmp)
-        tmp.unlink(missing_ok=True)
