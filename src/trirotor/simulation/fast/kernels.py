@@ -362,11 +362,11 @@ def _compile(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, folder: s
     key = _key(n_rotors, reaction, rotor_drag, extra, code)
     name = f"trirotor_kernels_n{n_rotors}_{reaction}_{rotor_drag}_{key}"
     path = Path(folder) / f"{name}.py"
-    generated = not path.exists()
-    if generated:
+    generated = False
+    if not path.exists():
         laws = tuple(_EXTRA_LAWS[k, code] for k in extra)
         source, _ = kernel_source(n_rotors, reaction, rotor_drag, laws)
-        write_text_once(path, source)
+        generated = write_text_once(path, source)  # False: another process wrote it first
     return CompiledModel(n_rotors, reaction, rotor_drag, path, _import(path, name), generated)
 
 
