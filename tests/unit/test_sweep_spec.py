@@ -198,6 +198,31 @@ def test_a_store_refuses_another_spec_and_is_left_as_it_was(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.zarr"]  # no temporary left
 
 
+def test_a_store_of_other_numeric_packages_is_refused_and_left_as_it_was(tmp_path):
+    import json
+
+    import zarr
+
+    from trirotor.sweeps.store import versions
+
+    plan = make_plan(spec_from_toml(BASE + AXES))
+    store = SweepStore.create(tmp_path / "s.zarr", plan, n_states=16)
+    stored = json.loads(open_sweep(store.path).attrs["versions"])
+    assert stored == versions() and stored["numpy"] == np.__version__
+    group = zarr.open_group(str(store.path), mode="r+")
+    group.attrs["versions"] = json.dumps(stored | {"numpy": "0.0.1"}, sort_keys=True)
+    before = _tree(store.path)
+    with pytest.raises(
+        SweepError,
+        match=rf"written with numpy 0\.0\.1, this is numpy "
+        rf"{re.escape(np.__version__)}; .* start a new store",
+    ):
+        SweepStore.resume(store.path, plan)
+    assert _tree(store.path) == before
+    group.attrs["versions"] = json.dumps(stored | {"dask": "0.0.1"}, sort_keys=True)
+    assert SweepStore.resume(store.path, plan).done().shape == plan.grid  # recorded, not checked
+
+
 def _cli(*args: str):
     return CliRunner().invoke(app, ["sweep", *map(str, args)])
 

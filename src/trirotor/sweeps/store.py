@@ -10,6 +10,7 @@ overwrites whatever part of it was written.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import json
 import os
@@ -44,9 +45,15 @@ _UNITS = {
 }  # fmt: skip
 
 
+@functools.cache
+def _installed() -> tuple[tuple[str, str], ...]:
+    return tuple((p, importlib.metadata.version(p)) for p in _RECORDED)
+
+
 def versions() -> dict[str, str]:
-    """The installed versions of the packages a store records."""
-    return {p: importlib.metadata.version(p) for p in _RECORDED}
+    """The installed versions of the packages a store records (read once per process: 35 ms
+    of package metadata)."""
+    return dict(_installed())
 
 
 def sample_times(plan: Plan) -> np.ndarray | None:
@@ -111,21 +118,27 @@ def _template(plan: Plan, n_states: int) -> xr.Dataset:
             coords[d.name] = (d.name, d.values[:, 0], {"field": d.fields[0].path})
     shape, chunks = plan.shape, plan.chunk_shape
     variables: dict[str, Any] = {}
+    # Placeholders, never computed (to_zarr writes their metadata alone); named, as dask would
+    # otherwise hash each one (about 20 ms of a 0.1 s creation).
     metrics = plan.spec.metrics
     for name in (*metrics.keep, *(("t_end",) if "status" in metrics.keep else ())):
         if name in ("status", "outcome"):
             meanings = STATUSES if name == "status" else OUTCOMES
             attrs = {"flag_values": list(range(len(meanings))), "flag_meanings": " ".join(meanings)}
-            variables[name] = (dims, da.zeros(shape, chunks=chunks, dtype=np.int8), attrs)
+            zeros = da.zeros(shape, chunks=chunks, dtype=np.int8, name=f"{name}-{plan.token}")
+            variables[name] = (dims, zeros, attrs)
         else:
-            full = da.full(shape, np.nan, chunks=chunks)
+            full = da.full(shape, np.nan, chunks=chunks, name=f"{name}-{plan.token}")
             variables[name] = (dims, full, {"units": _UNITS[name]})
     times = sample_times(plan)
     if times is not None:
         coords["time"] = ("time", times, {"units": "s"})
         coords["state"] = ("state", np.array(state_names(n_states - 13), dtype=object))
         full = da.full(
-            (*shape, len(times), n_states), np.nan, chunks=(*chunks, len(times), n_states)
+            (*shape, len(times), n_states),
+            np.nan,
+            chunks=(*chunks, len(times), n_states),
+            name=f"trajectory-{plan.token}",
         )
         variables["trajectory"] = ((*dims, "time", "state"), full, {"long_name": "saved state"})
     return xr.Dataset(variables, coords=coords, attrs=_attrs(plan))
