@@ -221,6 +221,36 @@ def test_a_store_of_other_numeric_packages_is_refused_and_left_as_it_was(tmp_pat
     assert _tree(store.path) == before
     group.attrs["versions"] = json.dumps(stored | {"dask": "0.0.1"}, sort_keys=True)
     assert SweepStore.resume(store.path, plan).done().shape == plan.grid  # recorded, not checked
+    group.attrs["versions"] = json.dumps(stored | {"trirotor source": "0" * 20}, sort_keys=True)
+    with pytest.raises(
+        SweepError,
+        match=r"written by other trirotor code \(source digest 0{20}, "
+        r"this is [0-9a-f]{20}\)",
+    ):
+        SweepStore.resume(store.path, plan)
+    del stored["trirotor source"]  # a store of the code before the digest was recorded
+    group.attrs["versions"] = json.dumps(stored, sort_keys=True)
+    with pytest.raises(SweepError, match=r"source digest not recorded"):
+        SweepStore.resume(store.path, plan)
+
+
+def test_the_source_digest_follows_the_code_and_data_alone(tmp_path):
+    from trirotor.sweeps.store import source_digest
+
+    (tmp_path / "model").mkdir()
+    (tmp_path / "model" / "a.py").write_text("x = 1\n")
+    (tmp_path / "presets.toml").write_text("mass = 1.0\n")
+    first = source_digest(tmp_path)
+    assert source_digest.__wrapped__(tmp_path) == first
+    (tmp_path / "model" / "__pycache__").mkdir()
+    (tmp_path / "model" / "__pycache__" / "a.cpython-311.pyc").write_bytes(b"\0")
+    (tmp_path / "viewer.js").write_text("let x;\n")
+    assert source_digest.__wrapped__(tmp_path) == first  # neither code nor data of the package
+    (tmp_path / "presets.toml").write_text("mass = 1.5\n")
+    edited = source_digest.__wrapped__(tmp_path)
+    (tmp_path / "model" / "a.py").rename(tmp_path / "model" / "b.py")
+    moved = source_digest.__wrapped__(tmp_path)
+    assert len({first, edited, moved}) == 3
 
 
 def _cli(*args: str):

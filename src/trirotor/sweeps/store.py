@@ -11,6 +11,7 @@ overwrites whatever part of it was written.
 from __future__ import annotations
 
 import functools
+import hashlib
 import importlib.metadata
 import json
 import os
@@ -33,11 +34,14 @@ from trirotor.sweeps.plan import Plan
 from trirotor.sweeps.spec import Random
 from trirotor.trajectory import state_names
 
-__all__ = ["NUMERIC_PACKAGES", "SweepStore", "open_sweep", "sample_times"]
+__all__ = ["NUMERIC_PACKAGES", "SweepStore", "open_sweep", "sample_times", "source_digest"]
 
 NUMERIC_PACKAGES = ("trirotor", "numpy", "scipy", "jax", "jaxlib", "numba", "sympy")
 """The packages whose versions decide the numbers: a store resumes only with the same ones."""
 _RECORDED = (*NUMERIC_PACKAGES, "dask", "distributed", "zarr", "xarray")
+_SOURCE = "trirotor source"
+"""The key of :func:`source_digest` among a store's recorded versions."""
+_PACKAGE = Path(__file__).resolve().parents[1]
 _FORMAT = "trirotor-sweep-1"
 _UNITS = {
     "t_end": "s", "final_position_error": "m", "initial_tilt_deg": "deg", "final_tilt_deg": "deg",
@@ -46,13 +50,26 @@ _UNITS = {
 
 
 @functools.cache
+def source_digest(root: Path = _PACKAGE) -> str:
+    """A digest of the code and data of the package at ``root`` (its ``.py`` and ``.toml``
+    files, by path and content): a development checkout changes without a new version number,
+    and a store resumes only with the code that started it."""
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()[:20]
+
+
+@functools.cache
 def _installed() -> tuple[tuple[str, str], ...]:
-    return tuple((p, importlib.metadata.version(p)) for p in _RECORDED)
+    packages = tuple((p, importlib.metadata.version(p)) for p in _RECORDED)
+    return (*packages, (_SOURCE, source_digest()))
 
 
 def versions() -> dict[str, str]:
-    """The installed versions of the packages a store records (read once per process: 35 ms
-    of package metadata)."""
+    """The installed versions of the packages a store records and the package's
+    :func:`source_digest` (read once per process: 35 ms of package metadata)."""
     return dict(_installed())
 
 
@@ -185,8 +202,8 @@ class SweepStore:
 
     @classmethod
     def resume(cls, path: str | os.PathLike[str], plan: Plan) -> SweepStore:
-        """The store at ``path``, checked to be ``plan``'s (spec, scenario and the numeric
-        packages' versions); nothing is written.
+        """The store at ``path``, checked to be ``plan``'s (spec, scenario, the numeric
+        packages' versions and trirotor's :func:`source_digest`); nothing is written.
 
         Raises:
             SweepError: naming the first difference.
@@ -212,6 +229,12 @@ class SweepStore:
                     f"{path}: written with {p} {stored.get(p)}, this is {p} {now[p]}; the runs "
                     "would not be bit-identical, start a new store"
                 )
+        if stored.get(_SOURCE) != now[_SOURCE]:
+            raise SweepError(
+                f"{path}: written by other trirotor code (source digest "
+                f"{stored.get(_SOURCE, 'not recorded')}, this is {now[_SOURCE]}); the runs would "
+                "not be bit-identical, start a new store"
+            )
         return cls(path, plan)
 
     def done(self) -> np.ndarray:
