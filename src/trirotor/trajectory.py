@@ -19,6 +19,10 @@ from trirotor.model.rotation import euler_from_quaternion
 
 __all__ = ["Trajectory", "TrajectoryFileError", "state_names"]
 
+_euler_angles = jax.jit(jax.vmap(euler_from_quaternion))
+"""Euler angles of each quaternion: one compiled call per length (an eager ``vmap`` compiles
+each of its primitives for every new length, about 1 s)."""
+
 
 class TrajectoryFileError(InputError):
     """A file is not a trirotor trajectory; the message names the file and what is wrong."""
@@ -116,7 +120,7 @@ class Trajectory:
     @property
     def euler(self) -> np.ndarray:
         """ZYX Euler angles (phi, theta, psi) (rad), psi unwrapped."""
-        eta = np.array(jax.vmap(euler_from_quaternion)(jnp.asarray(self.quaternion)))
+        eta = np.array(_euler_angles(jnp.asarray(self.quaternion)))
         eta[:, 2] = np.unwrap(eta[:, 2])
         return eta
 

@@ -25,9 +25,9 @@ pytestmark = pytest.mark.slow
 SAMPLES = 11
 
 
-def _expected(run: tr.Trajectory, hover, metrics: Metrics, times: np.ndarray) -> dict:
-    """The metrics of one run from its Trajectory."""
-    tilt = np.degrees(np.asarray(jax.vmap(lambda x: tilt_from_hover(x, hover))(run.x)))
+def _expected(run: tr.Trajectory, tilts, metrics: Metrics, times: np.ndarray) -> dict:
+    """The metrics of one run from its Trajectory (``tilts``: of each state, rad)."""
+    tilt = np.degrees(np.asarray(tilts(run.x)))
     error = np.linalg.norm(run.position - run.reference, axis=1)
     completed = run.status == "completed"
     settling = np.nan
@@ -85,8 +85,9 @@ def test_stored_metrics_are_those_of_the_runs_trajectories(tmp_path, solver, sta
     assert {r.status for r in runs} == statuses  # the cases the metrics meet
     times = ds.time.values
     assert len(times) == SAMPLES
+    tilts = jax.jit(jax.vmap(lambda x: tilt_from_hover(x, setup.hover)))
     for (i, j), run in zip(points, runs, strict=True):
-        want = _expected(run, setup.hover, metrics, times)
+        want = _expected(run, tilts, metrics, times)
         cell = ds.isel(roll_deg=i, pitch_deg=j)
         for name, value in want.items():
             got = cell[name].values

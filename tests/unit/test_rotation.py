@@ -73,3 +73,25 @@ def test_quaternion_rate_matrix_is_eq_20(rng):
         assert abs(float(e @ e_dot)) < 1e-15  # tangent to the unit sphere
         R, R_dot = jax.jvp(rotation_matrix_from_quaternion, (e,), (e_dot,))
         np.testing.assert_allclose(np.asarray(R_dot), np.asarray(R @ skew(omega)), atol=1e-13)
+
+
+def test_tilt_is_the_angle_between_body_verticals_whatever_the_yaw(rng):
+    """tilt_from_attitude against its definition: the angle between R^T e_z of the state and of
+    the attitude (phi*, theta*), each R the ZYX product of elementary rotations, with a yaw of
+    its own on both sides; tilt_from_hover is the same with the hover's attitude."""
+    from types import SimpleNamespace
+
+    from trirotor.control.relaxed_hover import tilt_from_attitude, tilt_from_hover
+
+    def vertical(phi, theta, psi):
+        R = elementary(2, psi) @ elementary(1, theta) @ elementary(0, phi)
+        return R.T @ np.array([0.0, 0.0, 1.0])
+
+    for eta, star in zip(random_euler(rng, 20), random_euler(rng, 20), strict=True):
+        x = np.zeros(16)
+        x[6:10] = np.asarray(quaternion_from_euler(jnp.asarray(eta)))
+        expected = np.arccos(np.clip(vertical(*eta) @ vertical(*star), -1.0, 1.0))
+        got = float(tilt_from_attitude(jnp.asarray(x), jnp.asarray(star[:2])))
+        np.testing.assert_allclose(got, expected, atol=1e-7)  # arccos near 0: sqrt of 1e-15
+        hover = SimpleNamespace(attitude=(float(star[0]), float(star[1])))
+        assert float(tilt_from_hover(jnp.asarray(x), hover)) == got

@@ -45,6 +45,7 @@ __all__ = [
     "StabilizedOutputZeroing",
     "relaxed_hover",
     "stabilized_output_zeroing",
+    "tilt_from_attitude",
     "tilt_from_hover",
     "yaw_frame_state",
 ]
@@ -264,9 +265,16 @@ def stabilized_output_zeroing(
     return Design(controller, lin, lq.closed_loop_eigenvalues, eq)
 
 
-def tilt_from_hover(x: Array, hover: Equilibrium) -> Array:
-    """Angle (rad) between the body-frame vertical now and at the hover."""
+def tilt_from_attitude(x: Array, attitude: Array) -> Array:
+    """Angle (rad) between the body-frame vertical of the quaternion state x and that of the
+    attitude (phi*, theta*): the hover's tilt with the hover as numbers, so one compile serves
+    every hover."""
     R_e = euler_from_quaternion(x[6:10])
     b = vertical_in_body(R_e[0], R_e[1])
-    b_star = vertical_in_body(*hover.attitude)
+    b_star = vertical_in_body(attitude[0], attitude[1])
     return jnp.arccos(jnp.clip(b @ b_star, -1.0, 1.0))
+
+
+def tilt_from_hover(x: Array, hover: Equilibrium) -> Array:
+    """Angle (rad) between the body-frame vertical now and at the hover."""
+    return tilt_from_attitude(x, jnp.asarray(hover.attitude))

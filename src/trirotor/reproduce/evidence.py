@@ -20,7 +20,7 @@ from trirotor.analysis.equilibria import Equilibrium
 from trirotor.analysis.failure import analyze_failure, failure_sets
 from trirotor.analysis.stabilizability import random_equilibrium_airframe, stabilizability
 from trirotor.analysis.zero_dynamics import position_decoupling
-from trirotor.control.relaxed_hover import tilt_from_hover
+from trirotor.control.relaxed_hover import tilt_from_attitude
 from trirotor.model.airframe import Airframe, preset
 from trirotor.model.conventions import REACTIONS
 from trirotor.model.dynamics import EulerModel, QuaternionModel
@@ -216,10 +216,12 @@ def attitude_spread(
     return out
 
 
+_tilts = jax.jit(jax.vmap(tilt_from_attitude, in_axes=(0, None)))
+
+
 def tilt_deg(states: np.ndarray, hover: Equilibrium) -> np.ndarray:
     """Tilt (deg) of each quaternion state's attitude from the hover attitude (yaw ignored)."""
-    tilt = jax.vmap(lambda x: tilt_from_hover(x, hover))
-    return np.degrees(np.asarray(tilt(jnp.asarray(states))))
+    return np.degrees(np.asarray(_tilts(jnp.asarray(states), jnp.asarray(hover.attitude))))
 
 
 def basin(

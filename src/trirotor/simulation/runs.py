@@ -52,6 +52,9 @@ __all__ = [
     "trajectory",
 ]
 
+_quaternion_states = jax.jit(jax.vmap(quaternion_state_from_euler_state))
+"""Quaternion form of each Euler state: one compiled call per shape, not op-by-op dispatch."""
+
 EVENTS = ("alpha_singular", "non_finite", "divergence")
 """The events that stop a run, in the order they are reported when several fire."""
 STATUSES = ("completed", *EVENTS, "max_steps")
@@ -151,7 +154,7 @@ def prepare(
         _check_shape(x0, model.n_states)
         check_euler_state(x0, "x0")
         plant = model.quaternion()
-        x0 = np.asarray(jax.vmap(quaternion_state_from_euler_state)(jnp.atleast_2d(x0))).reshape(
+        x0 = np.asarray(_quaternion_states(jnp.atleast_2d(x0))).reshape(
             (*x0.shape[:-1], x0.shape[-1] + 1)
         )
     else:

@@ -26,8 +26,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from trirotor.analysis.equilibria import vertical_in_body
-from trirotor.model.rotation import euler_from_quaternion
+from trirotor.control.relaxed_hover import tilt_from_attitude
 from trirotor.simulation.runs import STATUSES, kept_samples
 from trirotor.sweeps.spec import Metrics
 
@@ -50,17 +49,8 @@ class RawRuns:
     has_reference: np.ndarray
 
 
-@jax.jit
-def _tilt(X: jax.Array, hover_attitudes: jax.Array) -> jax.Array:
-    """:func:`~trirotor.control.relaxed_hover.tilt_from_hover` of each row, with its hover
-    attitude (phi*, theta*) as an array, so one compile serves every hover."""
-
-    def one(x: jax.Array, a: jax.Array) -> jax.Array:
-        eta = euler_from_quaternion(x[6:10])
-        b, b_star = vertical_in_body(eta[0], eta[1]), vertical_in_body(a[0], a[1])
-        return jnp.arccos(jnp.clip(b @ b_star, -1.0, 1.0))
-
-    return jax.vmap(one)(X, hover_attitudes)
+_tilt = jax.jit(jax.vmap(tilt_from_attitude))
+"""The tilt (rad) of each row of X from its hover attitude (one per row)."""
 
 
 def _tilts_deg(x: np.ndarray, attitudes: np.ndarray) -> np.ndarray:
