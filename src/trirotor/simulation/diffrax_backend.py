@@ -252,5 +252,6 @@ def simulate_jax(runs: Runs, *, batch: bool) -> list[Trajectory]:
             [np.asarray(r)[None] for r in _solve_one(trees[0], x0s[0], *args)], runs
         )
     parts = [eqx.partition(t, eqx.is_array) for t in trees]
-    dynamic = jax.tree.map(lambda *leaves: jnp.stack(leaves), *[p[0] for p in parts])
+    # stacked on the host: an eager jnp.stack would compile once per leaf shape
+    dynamic = jax.tree.map(lambda *leaves: np.stack(leaves), *[p[0] for p in parts])
     return _trajectories(_solve_ensemble(dynamic, parts[0][1], x0s, *args), runs)
