@@ -21,7 +21,7 @@ __all__ = ["Trajectory", "TrajectoryFileError", "state_names"]
 
 _euler_angles = jax.jit(jax.vmap(euler_from_quaternion))
 """Euler angles of each quaternion: one compiled call per length (an eager ``vmap`` compiles
-each of its primitives for every new length, about 1 s)."""
+each of its primitives for every new length: 0.6-0.8 s for a trajectory's first call)."""
 
 
 class TrajectoryFileError(InputError):
