@@ -243,10 +243,8 @@ def _raw_batch(X: np.ndarray, duration: float, dt: float):
     N = len(X)
     ps = np.tile(kernels.parameters(plant.airframe), (N, 1))
     cps = np.tile(lowered.params, (N, 1))
-    limits = np.array(
-        [[*rotor_limits(x, opts), opts.max_position, opts.max_body_rate, opts.alpha_rcond]
-         for x in X]
-    )  # fmt: skip
+    events = (opts.max_position, opts.max_body_rate, opts.alpha_rcond)
+    limits = np.column_stack([*rotor_limits(X, opts), *(np.full(N, v) for v in events)])
     jumps = np.asarray(closed_loop_jumps([controller], 0.0, duration), dtype=float)
     ts = np.array([0.0, duration])
 

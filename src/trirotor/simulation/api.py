@@ -81,7 +81,8 @@ def simulate(
     controller = as_controller(controller)
     opts, plant, x0, t0, t1, ts = prepare(model, x0, t_span, saveat, options)
     faulted = faulted_plant(plant, faults)
-    floor, ceiling = rotor_limits(x0, opts)
+    floors, ceilings = rotor_limits(x0, opts)  # one pair for a batch: its largest speed's
+    floor, ceiling = float(floors.max()), float(ceilings.max())
     jumps = closed_loop_jumps([controller], t0, t1, [*jump_times, *faulted.times.tolist()])
     x0s = np.atleast_2d(x0)
     N = len(x0s)
@@ -162,7 +163,8 @@ def ensemble_runs(
         for i, state in zip(rows, x, strict=True):
             plants[i] = faulted_plant(plant, faults[i]) if faults[i] else intact
             states[i] = state
-    limits = [rotor_limits(x, opts) for x in states]
+    x0s = np.stack(states)
+    floors, ceilings = rotor_limits(x0s, opts)
     distinct = {id(p): p for p in plants}.values()
     fault_times = [t for p in distinct for t in p.times.tolist()]
     jumps = closed_loop_jumps(controllers, t0, t1, [*jump_times, *fault_times])
@@ -176,8 +178,8 @@ def ensemble_runs(
             intact_records[id(p)] = record(opts, p.model, t0, t1, jumps, settings)
         records.append(intact_records[id(p)])
     runs = Runs(
-        plants, controllers, np.stack(states), t0, t1, ts, opts, [f for f, _ in limits],
-        [c for _, c in limits], jumps, records,
+        plants, controllers, x0s, t0, t1, ts, opts, floors.tolist(),
+        ceilings.tolist(), jumps, records,
     )  # fmt: skip
     diffrax_backend.check_structure(runs)  # the same structure check for both backends
     return runs

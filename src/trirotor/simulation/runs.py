@@ -250,11 +250,11 @@ def _check_cost(opts: SimulationOptions, t0: float, t1: float) -> None:
         )
 
 
-def rotor_limits(x0: np.ndarray, opts: SimulationOptions) -> tuple[float, float]:
-    """(floor, ceiling) of the rotor-speed events, relative to the largest initial speed of x0
-    (one state or a batch)."""
-    speeds = float(np.abs(np.atleast_2d(x0)[:, 13:]).max())
-    return opts.rotor_margin * speeds, opts.max_rotor_factor * max(speeds, 1.0)
+def rotor_limits(x0: np.ndarray, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
+    """(floors, ceilings) of the rotor-speed events of each state of x0 (one state or a batch),
+    relative to that state's largest initial rotor speed."""
+    speeds = np.abs(np.atleast_2d(x0)[:, 13:]).max(axis=1)
+    return opts.rotor_margin * speeds, opts.max_rotor_factor * np.maximum(speeds, 1.0)
 
 
 def record(
