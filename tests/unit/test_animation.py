@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import subprocess
 import sys
@@ -10,13 +11,15 @@ from pathlib import Path
 import imageio_ffmpeg
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 from PIL import Image
 from typer.testing import CliRunner
 
 from tests.unit.test_plots import synthetic
 from trirotor import preset
 from trirotor.cli import app
-from trirotor.viz.animation import animate
+from trirotor.viz.animation import _Scene, animate, blade_angles
 
 
 def decode_mp4(path: Path) -> np.ndarray:
@@ -41,6 +44,29 @@ def test_mp4_and_gif_decode(tmp_path):
     with Image.open(gif) as image:
         assert image.size == (160, 120) and image.n_frames == 6
     assert sorted(p.name for p in tmp_path.iterdir()) == ["movie.gif", "movie.mp4"]
+
+
+def test_a_moved_frame_is_the_frame_drawn_afresh():
+    """The movie moves one scene's artists from frame to frame: each frame is the picture of a
+    scene built at that sample, nothing left where an earlier frame put it."""
+    traj = synthetic(n=21)
+    x = traj.x.copy()
+    x[:, 6], x[:, 9] = np.cos(0.3 * traj.t), np.sin(0.3 * traj.t)  # the body turns about z
+    traj = dataclasses.replace(traj, x=x)
+    angle = blade_angles(traj)
+
+    def picture(samples: list[int]) -> np.ndarray:
+        fig = Figure(figsize=(3.2, 2.4), dpi=100)
+        canvas = FigureCanvasAgg(fig)
+        scene = _Scene(fig, traj, preset("paper"), view=0.6)
+        for i in samples:
+            scene.show(i, angle[i])
+            canvas.draw()
+        return np.asarray(canvas.buffer_rgba()).copy()
+
+    moved, fresh = picture([0, 5, 20, 13]), picture([13])
+    assert np.array_equal(moved, fresh)
+    assert not np.array_equal(moved, picture([5]))  # the frames differ
 
 
 def test_cli_animate(tmp_path):

@@ -41,10 +41,13 @@ def basin_figure(basins: BasinEvidence) -> Figure:
 
 
 def _save_figure(fig: Figure, folder: Path, name: str) -> list[Path]:
-    paths = [folder / f"{name}.png", folder / f"{name}.svg"]
-    for p in paths:
-        fig.savefig(p, dpi=FIGURE_DPI)
-    return paths
+    """The figure as PNG and SVG, in one layout: the constrained layout found for the PNG is kept
+    for the SVG (solving it again took about a third of each save)."""
+    png, svg = folder / f"{name}.png", folder / f"{name}.svg"
+    fig.savefig(png, dpi=FIGURE_DPI)
+    fig.set_layout_engine("none")
+    fig.savefig(svg, dpi=FIGURE_DPI)
+    return [png, svg]
 
 
 def write_figures(folder: Path, ev: Evidence) -> list[Path]:

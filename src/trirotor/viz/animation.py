@@ -53,39 +53,63 @@ def _disc_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(axis, u)
 
 
-def _frame(
-    fig: Figure, traj: Trajectory, airframe: Airframe, i: int, blade: np.ndarray, view: float
-) -> None:
-    fig.clear()
-    ax = fig.add_subplot(projection="3d")
-    p, R = traj.position[i], _rotation(traj.quaternion[i])
-    arm = float(np.max(np.linalg.norm(np.asarray(airframe.positions), axis=1))) or 0.1
-    ax.plot(*traj.position[: i + 1].T, color="tab:blue", lw=0.8, alpha=0.7, label="trail")
-    if traj.reference.shape[1]:
-        ax.plot(*traj.reference[: i + 1].T, color="tab:orange", lw=0.6, ls="--", alpha=0.7)
-        ax.scatter(*traj.reference[i], color="tab:orange", marker="x", s=40, label="target")
-    for k, c in enumerate(("crimson", "green", "navy")):
-        tip = p + R[:, k] * arm
-        ax.plot(*np.column_stack([p, tip]), color=c, lw=1.5)
-    phis = np.linspace(0.0, 2 * np.pi, 25)
-    for j, rotor in enumerate(airframe.rotors):
-        centre = p + R @ np.asarray(rotor.position)
-        axis = R @ np.asarray(rotor.axis)
-        u, v = _disc_basis(axis)
+class _Scene:
+    """The movie's 3D axes and artists, made once; :meth:`show` moves them to a saved sample
+    (rebuilding the axes for every frame cost about as much as drawing it)."""
+
+    def __init__(self, fig: Figure, traj: Trajectory, airframe: Airframe, view: float):
+        self.traj, self.airframe = traj, airframe
+        self.arm = float(np.max(np.linalg.norm(np.asarray(airframe.positions), axis=1))) or 0.1
+        self.half = max(view, 3 * self.arm)
+        ax = self.ax = fig.add_subplot(projection="3d")
+        empty = ([], [], [])
+        (self.trail,) = ax.plot(*empty, color="tab:blue", lw=0.8, alpha=0.7, label="trail")
+        self.target = None
+        if traj.reference.shape[1]:
+            (self.target_trail,) = ax.plot(*empty, color="tab:orange", lw=0.6, ls="--", alpha=0.7)
+            self.target = ax.scatter(
+                *traj.reference[0], color="tab:orange", marker="x", s=40, label="target"
+            )
+        self.body = [ax.plot(*empty, color=c, lw=1.5)[0] for c in ("crimson", "green", "navy")]
+        self.discs = [
+            (ax.plot(*empty, color="gray", lw=1.0)[0], ax.plot(*empty, color="black", lw=2.0)[0])
+            for _ in airframe.rotors
+        ]
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+        self.title = ax.set_title("")
+        ax.legend(loc="upper left", fontsize=8)
+
+    def show(self, i: int, blade: np.ndarray) -> None:
+        """The vehicle, its trail and the target at sample ``i``, blades at angles ``blade``."""
+        traj, ax, arm = self.traj, self.ax, self.arm
+        p, R = traj.position[i], _rotation(traj.quaternion[i])
+        self.trail.set_data_3d(*traj.position[: i + 1].T)
+        if self.target is not None:
+            self.target_trail.set_data_3d(*traj.reference[: i + 1].T)
+            self.target._offsets3d = tuple(traj.reference[i][:, None])
+        for k, line in enumerate(self.body):
+            line.set_data_3d(*np.column_stack([p, p + R[:, k] * arm]))
+        phis = np.linspace(0.0, 2 * np.pi, 25)
         radius = 0.35 * arm
-        ring = centre[:, None] + radius * (np.outer(u, np.cos(phis)) + np.outer(v, np.sin(phis)))
-        ax.plot(*ring, color="gray", lw=1.0)
-        d = radius * (u * np.cos(blade[j]) + v * np.sin(blade[j]))
-        ax.plot(*np.column_stack([centre - d, centre + d]), color="black", lw=2.0)
-    half = max(view, 3 * arm)
-    ax.set_xlim(p[0] - half, p[0] + half)
-    ax.set_ylim(p[1] - half, p[1] + half)
-    ax.set_zlim(p[2] - half, p[2] + half)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
-    ax.set_title(f"t = {traj.t[i]:6.2f} s   {traj.settings.get('scenario', '')}")
-    ax.legend(loc="upper left", fontsize=8)
+        for (ring, blade_line), rotor, angle in zip(
+            self.discs, self.airframe.rotors, blade, strict=True
+        ):
+            centre = p + R @ np.asarray(rotor.position)
+            u, v = _disc_basis(R @ np.asarray(rotor.axis))
+            ring.set_data_3d(
+                *(
+                    centre[:, None]
+                    + radius * (np.outer(u, np.cos(phis)) + np.outer(v, np.sin(phis)))
+                )
+            )
+            d = radius * (u * np.cos(angle) + v * np.sin(angle))
+            blade_line.set_data_3d(*np.column_stack([centre - d, centre + d]))
+        ax.set_xlim(p[0] - self.half, p[0] + self.half)
+        ax.set_ylim(p[1] - self.half, p[1] + self.half)
+        ax.set_zlim(p[2] - self.half, p[2] + self.half)
+        self.title.set_text(f"t = {traj.t[i]:6.2f} s   {traj.settings.get('scenario', '')}")
 
 
 def animate(
@@ -125,10 +149,11 @@ def animate(
     angle = blade_angles(traj)
     fig = Figure(figsize=(size[0] / 100, size[1] / 100), dpi=100)
     canvas = FigureCanvasAgg(fig)
+    scene = _Scene(fig, traj, airframe, view)
 
     def frames():
         for i in index:
-            _frame(fig, traj, airframe, int(i), angle[i], view)
+            scene.show(int(i), angle[i])
             canvas.draw()
             yield np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
 
