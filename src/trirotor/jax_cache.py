@@ -20,11 +20,23 @@ from pathlib import Path
 
 from trirotor.files import user_cache_dir
 
-__all__ = ["JAX_CACHE_ENV", "enable_jax_cache", "jax_cache_dir", "quiet_cache_loads"]
+__all__ = [
+    "JAX_CACHE_ENV",
+    "apply_cache_settings",
+    "cache_settings",
+    "enable_jax_cache",
+    "jax_cache_dir",
+    "quiet_cache_loads",
+]
 
 JAX_CACHE_ENV = "TRIROTOR_JAX_CACHE_DIR"
 MIN_COMPILE_SECONDS = 0.2
 """Computations that compile faster than this are not written (loading costs about as much)."""
+_SETTINGS = (
+    "jax_compilation_cache_dir",
+    "jax_persistent_cache_min_compile_time_secs",
+    "jax_logging_level",
+)
 
 
 def jax_cache_dir() -> Path | None:
@@ -55,3 +67,19 @@ def quiet_cache_loads() -> None:
     import jax
 
     jax.config.update("jax_logging_level", "CRITICAL")
+
+
+def cache_settings() -> dict[str, object]:
+    """This process's cache and log settings (the two functions above), for a second process
+    doing part of the work to take with :func:`apply_cache_settings`."""
+    import jax
+
+    return {name: getattr(jax.config, name) for name in _SETTINGS}
+
+
+def apply_cache_settings(settings: dict[str, object]) -> None:
+    """Take the settings that :func:`cache_settings` read in another process."""
+    import jax
+
+    for name, value in settings.items():
+        jax.config.update(name, value)

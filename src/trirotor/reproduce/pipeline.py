@@ -23,8 +23,10 @@ from trirotor.analysis.report import analyze
 from trirotor.analysis.stabilizability import stabilizability
 from trirotor.analysis.zero_dynamics import zero_dynamics, zero_dynamics_map
 from trirotor.files import check_output_folder, replace_folder, temporary_folder
+from trirotor.jax_cache import apply_cache_settings, cache_settings
 from trirotor.model.airframe import Airframe, preset
 from trirotor.model.dynamics import EulerModel
+from trirotor.processes import offloaded
 from trirotor.reproduce import claims, evidence, flight_claims
 from trirotor.reproduce.evidence_types import (
     Analyses,
@@ -32,6 +34,7 @@ from trirotor.reproduce.evidence_types import (
     BasinMap,
     EquilibriaEvidence,
     Evidence,
+    FailureTable,
     Flight,
     FlightEvidence,
     FlightSummary,
@@ -192,11 +195,11 @@ STEPS = (
     "model structure, reaction torque, Eq. 25",
     "Theorems 1-2: balanced, random layouts, quadrotor",
     "zero dynamics: stable preset and parameter map",
-    "rotor failure: paper, quadrotor, hexarotor",
     "scenarios: h1, h2, h3 (output zeroing)",
     "movie",
     "what flies: relaxed hover, stabilized output zeroing",
     "basins: h1 vs h2 over initial attitudes",
+    "rotor failure: paper, quadrotor, hexarotor",
     "figures",
     "report",
 )
@@ -333,12 +336,32 @@ def _claims(ev: Evidence) -> list[claims.Claim]:
     ]
 
 
+def _failure_tables(max_size: int, settings: dict[str, object]) -> tuple[FailureTable, ...]:
+    """The rotor-failure tables, computed in a second process under this one's JAX cache
+    settings (:func:`_run`)."""
+    apply_cache_settings(settings)
+    return evidence.failure_tables(max_size)
+
+
+FAILURE_NICENESS = 10
+"""The failure tables' process yields the cores to the others: when the kernels compile cold,
+their process is on the critical path; when they load from the cache, a core is idle."""
+
+
 def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], list[Path]]:
     figures, data = work / "figures", work / "data"
     figures.mkdir()
     data.mkdir()
     paper, stable = preset("paper"), preset("stable")
-    with warming_up("paper") as compiling, _Steps(list(STEPS), show) as steps:
+    # the failure tables are JAX alone and need nothing of the other steps: a third process
+    # computes them while the warm-up's compiles the numba kernels the scenarios fly with
+    with (
+        warming_up("paper") as compiling,
+        offloaded(
+            _failure_tables, budget.failure_set_size, cache_settings(), nice=FAILURE_NICENESS
+        ) as failure_tables,
+        _Steps(list(STEPS), show) as steps,
+    ):
         analyses = steps.run(
             STEPS[0],
             lambda: Analyses(
@@ -349,15 +372,15 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         model, equilibria = steps.run(STEPS[1], lambda: _model_and_equilibria(paper, analyses))
         theorems = steps.run(STEPS[2], lambda: _theorems(analyses, budget))
         zero = steps.run(STEPS[3], lambda: _zero_dynamics(paper, stable, budget))
-        # the steps above and the failure tables are JAX alone: they run while the second
-        # process compiles the numba kernels that the steps below fly with
-        failure = steps.run(STEPS[4], lambda: evidence.failure_tables(budget.failure_set_size))
-        scenarios, h3_numbers = steps.run(STEPS[5], lambda: _scenarios(budget, compiling))
+        # the steps above are JAX alone: they run while the second process compiles the numba
+        # kernels that the steps below fly with
+        scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget, compiling))
         h3 = scenarios.h3_circle  # the movie, too, while the batch kernels compile
         speed = h3.t_end / budget.movie_seconds
-        movie = steps.run(STEPS[6], lambda: animate(h3, stable, work / "movie.mp4", speed=speed))
-        flights = steps.run(STEPS[7], lambda: _flights(budget, compiling))
-        basins = steps.run(STEPS[8], lambda: _basins(budget, data, compiling))
+        movie = steps.run(STEPS[5], lambda: animate(h3, stable, work / "movie.mp4", speed=speed))
+        flights = steps.run(STEPS[6], lambda: _flights(budget, compiling))
+        basins = steps.run(STEPS[7], lambda: _basins(budget, data, compiling))
+        failure = steps.run(STEPS[8], failure_tables.result)
         ev = Evidence(
             analyses=analyses,
             model=model,

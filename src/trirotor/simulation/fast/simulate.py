@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import math
 import subprocess
-import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -19,6 +18,7 @@ import numpy as np
 
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.faults import FaultedPlant
+from trirotor.processes import python_process
 from trirotor.simulation.fast.kernels import (
     CompiledModel,
     LoweredController,
@@ -291,31 +291,13 @@ def warming_up(airframe: str) -> Iterator[WarmingUp]:
     returns once that kernel is in the kernel cache (a failed warm-up only means that the caller
     compiles it itself): a caller flies single runs while the batch kernels still compile.
 
-    The process is started without fork (subprocess, in a process group of its own, so a
-    terminal's Ctrl-C goes to the caller alone) and killed if the caller leaves first; if the
-    caller ends without leaving (a command's signal handler exits at once, or it is killed), the
-    process sees its stdin pipe close and exits (status 3).
+    The process is a :func:`~trirotor.processes.python_process`: started without fork, out of
+    the terminal's Ctrl-C, killed if the caller leaves first, and gone when the caller dies.
     """
     script = (
-        "import os, sys, threading\n"
-        "threading.Thread(target=lambda: (sys.stdin.read(), os._exit(3)), daemon=True).start()\n"
         "from trirotor import QuaternionModel, preset\n"
         "from trirotor.simulation.fast import warm_up\n"
         f"warm_up(QuaternionModel(preset({airframe!r})), ready=lambda e: print(e, flush=True))\n"
     )
-    proc = subprocess.Popen(
-        [sys.executable, "-c", script],
-        stdin=subprocess.PIPE,  # held open by this process alone (close_fds)
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-        process_group=0,
-    )
-    try:
+    with python_process(script) as proc:
         yield WarmingUp(proc)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        proc.wait()
-        proc.stdin.close()
-        proc.stdout.close()
