@@ -16,18 +16,22 @@ alone: a program that imports trirotor opts in with :func:`enable_jax_cache`.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 from trirotor.files import user_cache_dir
 
 __all__ = [
     "JAX_CACHE_ENV",
-    "apply_cache_settings",
     "cache_settings",
+    "call_with_cache_settings",
     "enable_jax_cache",
     "jax_cache_dir",
     "quiet_cache_loads",
 ]
+
+T = TypeVar("T")
 
 JAX_CACHE_ENV = "TRIROTOR_JAX_CACHE_DIR"
 MIN_COMPILE_SECONDS = 0.2
@@ -71,15 +75,17 @@ def quiet_cache_loads() -> None:
 
 def cache_settings() -> dict[str, object]:
     """This process's cache and log settings (the two functions above), for a second process
-    doing part of the work to take with :func:`apply_cache_settings`."""
+    doing part of its work (:func:`call_with_cache_settings`)."""
     import jax
 
     return {name: getattr(jax.config, name) for name in _SETTINGS}
 
 
-def apply_cache_settings(settings: dict[str, object]) -> None:
-    """Take the settings that :func:`cache_settings` read in another process."""
+def call_with_cache_settings(settings: dict[str, object], function: Callable[..., T], *args) -> T:
+    """``function(*args)`` under the settings that :func:`cache_settings` read in another
+    process (a second process's part of that process's work)."""
     import jax
 
     for name, value in settings.items():
         jax.config.update(name, value)
+    return function(*args)

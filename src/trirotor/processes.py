@@ -9,7 +9,6 @@ signal handler exits at once, or it is killed), the pipe closes and the process 
 
 from __future__ import annotations
 
-import base64
 import contextlib
 import pickle
 import subprocess
@@ -21,14 +20,25 @@ __all__ = ["Offloaded", "offloaded", "python_process"]
 
 T = TypeVar("T")
 
-_LIFELINE = (
+_LIFELINE = (  # the payload first, then the pipe waits for the caller's end; raw reads of fd 0
+    # (a daemon thread blocked in sys.stdin's buffered reader aborts the interpreter's exit)
     "import os, sys, threading\n"
-    "threading.Thread(target=lambda: (sys.stdin.read(), os._exit(3)), daemon=True).start()\n"
+    "def _read(n):\n"
+    "    data = bytearray()\n"
+    "    while len(data) < n and (chunk := os.read(0, n - len(data))):\n"
+    "        data += chunk\n"
+    "    return bytes(data)\n"
+    "def _lifeline():\n"
+    "    while os.read(0, 65536):\n"
+    "        pass\n"
+    "    os._exit(3)\n"
+    "payload = _read(int(sys.argv.pop(1)))\n"
+    "threading.Thread(target=_lifeline, daemon=True).start()\n"
 )
 
 _CALL = (
-    "import base64, pickle\n"
-    "function, args = pickle.loads(base64.b64decode(sys.argv[1]))\n"
+    "import pickle\n"
+    "function, args = pickle.loads(payload)\n"
     "out, sys.stdout = sys.stdout.buffer, sys.stderr\n"  # stray prints cannot spoil the result
     "out.write(pickle.dumps(function(*args)))\n"
     "out.flush()\n"
@@ -37,27 +47,32 @@ _CALL = (
 
 @contextlib.contextmanager
 def python_process(
-    script: str, *args: str, text: bool = True, nice: int = 0
+    script: str, *, payload: bytes = b"", nice: int = 0
 ) -> Iterator[subprocess.Popen]:
-    """``python -c script args...`` as described in the module doc, its stdout a pipe (text or
-    bytes) and its stderr discarded, ``nice`` added to its niceness (a lower priority: it takes
-    the cores that the caller and others leave idle); killed, if still running, when the context
+    """``python -c script`` as described in the module doc, which finds ``payload`` (sent
+    on its stdin, any size) as the bytes ``payload``; its stdout is a pipe (bytes) and its
+    stderr discarded, and ``nice`` is added to its niceness (a lower priority: it takes the
+    cores that the caller and others leave idle). Killed, if still running, when the context
     is left."""
+    code = f"{_LIFELINE}os.nice({int(nice)})\n{script}"
     proc = subprocess.Popen(
-        [sys.executable, "-c", f"{_LIFELINE}os.nice({int(nice)})\n{script}", *args],
+        [sys.executable, "-c", code, str(len(payload))],
         stdin=subprocess.PIPE,  # held open by this process alone (close_fds)
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
-        text=text,
         process_group=0,
     )
     try:
+        with contextlib.suppress(BrokenPipeError):  # a process that died first: its status says
+            proc.stdin.write(payload)
+            proc.stdin.flush()
         yield proc
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
-        proc.stdin.close()
+        with contextlib.suppress(BrokenPipeError):
+            proc.stdin.close()
         proc.stdout.close()
 
 
@@ -84,6 +99,5 @@ def offloaded(function: Callable[..., T], *args: object, nice: int = 0) -> Itera
     yield an :class:`Offloaded`, whose ``result()`` waits for its value; the process ends with
     the context. ``function`` must be importable by its module and name, and the arguments and
     the value picklable."""
-    call = base64.b64encode(pickle.dumps((function, args))).decode("ascii")
-    with python_process(_CALL, call, text=False, nice=nice) as proc:
+    with python_process(_CALL, payload=pickle.dumps((function, args)), nice=nice) as proc:
         yield Offloaded(proc, function, args)

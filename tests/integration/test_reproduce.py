@@ -170,8 +170,8 @@ def test_rotor_failure_section_in_both_reports(report):
     (docs/failure.md)."""
     from trirotor import EulerModel, preset
     from trirotor.analysis.failure import analyze_failure
-    from trirotor.reproduce.evidence import FAILURE_PRESETS
     from trirotor.reproduce.evidence_types import FailureTable
+    from trirotor.reproduce.failures import FAILURE_PRESETS
     from trirotor.reproduce.render import FAILURE_COLUMNS, failure_rows
 
     text = (report / "report.md").read_text()

@@ -22,6 +22,9 @@ def test_the_value_is_computed_in_another_process_at_the_niceness_asked():
         assert job.result() == job.process.pid != os.getpid()
     with offloaded(os.nice, 0, nice=5) as job:
         assert job.result() == min(os.nice(0) + 5, 19)
+    with offloaded(bytes.upper, b"x" * 3_000_000) as job:  # arguments of any size (on stdin)
+        assert job.result() == b"X" * 3_000_000
+    assert job.process.returncode == 0
 
 
 def test_a_failed_call_is_raised_in_the_caller():

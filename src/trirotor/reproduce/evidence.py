@@ -17,11 +17,10 @@ import numpy as np
 
 from trirotor.analysis.closed_forms import paper_equations, symmetric_parameters
 from trirotor.analysis.equilibria import Equilibrium
-from trirotor.analysis.failure import analyze_failure, failure_sets
 from trirotor.analysis.stabilizability import random_equilibrium_airframe, stabilizability
 from trirotor.analysis.zero_dynamics import position_decoupling
 from trirotor.control.relaxed_hover import tilt_from_attitude
-from trirotor.model.airframe import Airframe, preset
+from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import REACTIONS
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.lie import relative_degree
@@ -31,7 +30,6 @@ from trirotor.reproduce.evidence_types import (
     BasinMap,
     ClosedForms,
     Eq25Check,
-    FailureTable,
     ModelStructure,
     MomentumRatio,
     ReactionTorque,
@@ -44,14 +42,12 @@ from trirotor.sweeps import Grid, Metrics, SweepSpec, sweep
 from trirotor.trajectory import Trajectory
 
 __all__ = [
-    "FAILURE_PRESETS",
     "Basin",
     "BasinMap",
     "attitude_spread",
     "basin",
     "basin_map",
     "eq25_horizontal_acceleration",
-    "failure_tables",
     "model_structure",
     "paper_closed_forms",
     "reaction_torque",
@@ -302,17 +298,3 @@ def spin_and_orbit(traj: Trajectory, frequency: float, *, settle: float = 0.5) -
         spin_period=float(2 * np.pi / abs(spin_rate)),
         tilt_range_deg=float(np.ptp(np.degrees(traj.euler[keep, :2]), axis=0).max()),
     )
-
-
-FAILURE_PRESETS = ("paper", "quadrotor", "hexarotor")
-
-
-def failure_tables(max_size: int) -> tuple[FailureTable, ...]:
-    """:func:`~trirotor.analysis.failure.analyze_failure` of every failure set up to
-    ``max_size`` rotors (``failure_sets``) of each of :data:`FAILURE_PRESETS`."""
-    tables = []
-    for name in FAILURE_PRESETS:
-        model = EulerModel(preset(name))
-        sets = failure_sets(model.n_inputs, max_size=max_size)
-        tables.append(FailureTable(name, tuple(analyze_failure(model, s) for s in sets)))
-    return tuple(tables)

@@ -2,16 +2,25 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from trirotor.model.airframe import preset
-from trirotor.reproduce.evidence_types import BasinEvidence, Evidence
+from trirotor.model.airframe import Airframe, preset
+from trirotor.reproduce.evidence_types import BasinEvidence, Evidence, ScenarioRuns
+from trirotor.trajectory import Trajectory
 from trirotor.viz import plots
+from trirotor.viz.animation import animate
 from trirotor.viz.sweep_figures import draw_outcomes
 
-__all__ = ["FIGURE_DPI", "basin_figure", "write_figures"]
+__all__ = [
+    "FIGURE_DPI",
+    "basin_figure",
+    "draw_scenarios",
+    "write_figures",
+    "write_scenario_figures",
+]
 
 FIGURE_DPI = 90
 
@@ -50,21 +59,47 @@ def _save_figure(fig: Figure, folder: Path, name: str) -> list[Path]:
     return [png, svg]
 
 
-def write_figures(folder: Path, ev: Evidence) -> list[Path]:
-    """Every figure of the report into ``folder``, as PNG and SVG."""
-    runs, flights = ev.scenarios, ev.flights
-    files = []
-    for name, make, traj in (
+def _save_runs(
+    folder: Path, *figures: tuple[str, Callable[[Trajectory], Figure], Trajectory]
+) -> list[Path]:
+    """Each (name, figure of a run, the run) saved by :func:`_save_figure`."""
+    return [p for name, make, traj in figures for p in _save_figure(make(traj), folder, name)]
+
+
+def write_scenario_figures(folder: Path, runs: ScenarioRuns) -> list[Path]:
+    """The scenarios' figures (paper Fig. 3-6, and h1 on the paper airframe) into ``folder``,
+    as PNG and SVG."""
+    return _save_runs(
+        folder,
         ("fig3_spiral_3d", plots.fig3_trajectory_3d, runs.h2_spiral),
         ("fig4_spiral", plots.fig4_time_histories, runs.h2_spiral),
         ("fig5_circle", plots.fig5_circle_time_histories, runs.h3_circle),
         ("fig6_circle_3d", plots.fig6_circle_3d, runs.h3_circle),
         ("h1_paper_airframe", plots.fig4_time_histories, runs.h1_paper_airframe),
+    )
+
+
+def draw_scenarios(
+    work: Path, runs: ScenarioRuns, airframe: Airframe, movie_seconds: float
+) -> tuple[list[Path], Path]:
+    """The scenarios' figures into ``work``/figures and the movie of h3 (on ``airframe``,
+    ``movie_seconds`` long) as ``work``/movie.mp4; matplotlib alone, so the pipeline draws them
+    in a second process while the flights and basins run."""
+    h3 = runs.h3_circle
+    movie = animate(h3, airframe, work / "movie.mp4", speed=h3.t_end / movie_seconds)
+    return write_scenario_figures(work / "figures", runs), movie
+
+
+def write_figures(folder: Path, ev: Evidence) -> list[Path]:
+    """The report's other figures (the flights, the zero-dynamics map, the singular values and
+    the basin maps) into ``folder``, as PNG and SVG."""
+    flights = ev.flights
+    files = _save_runs(
+        folder,
         ("relaxed_hover_move", plots.fig4_time_histories, flights.relaxed_hover.move),
         ("relaxed_hover_move_3d", plots.fig3_trajectory_3d, flights.relaxed_hover.move),
         ("stabilized_oz_move", plots.fig4_time_histories, flights.stabilized_output_zeroing.move),
-    ):
-        files += _save_figure(make(traj), folder, name)
+    )
     markers = {
         n: (float(af.body_drag[0, 0]), float(af.inertia[0, 0]))
         for n, af in ((n, preset(n)) for n in ("paper", "stable", "balanced"))

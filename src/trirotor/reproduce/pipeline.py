@@ -7,6 +7,7 @@ interrupted run leaves the previous report (or nothing) behind, never half a rep
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -23,7 +24,7 @@ from trirotor.analysis.report import analyze
 from trirotor.analysis.stabilizability import stabilizability
 from trirotor.analysis.zero_dynamics import zero_dynamics, zero_dynamics_map
 from trirotor.files import check_output_folder, replace_folder, temporary_folder
-from trirotor.jax_cache import apply_cache_settings, cache_settings
+from trirotor.jax_cache import cache_settings, call_with_cache_settings
 from trirotor.model.airframe import Airframe, preset
 from trirotor.model.dynamics import EulerModel
 from trirotor.processes import offloaded
@@ -34,7 +35,6 @@ from trirotor.reproduce.evidence_types import (
     BasinMap,
     EquilibriaEvidence,
     Evidence,
-    FailureTable,
     Flight,
     FlightEvidence,
     FlightSummary,
@@ -44,11 +44,11 @@ from trirotor.reproduce.evidence_types import (
     TheoremEvidence,
     ZeroDynamicsEvidence,
 )
-from trirotor.reproduce.figures import write_figures
+from trirotor.reproduce.failures import failure_tables
+from trirotor.reproduce.figures import draw_scenarios, write_figures
 from trirotor.reproduce.render import render_html, render_markdown
 from trirotor.scenarios import load_scenario
 from trirotor.simulation.fast import WarmingUp, warming_up
-from trirotor.viz.animation import animate
 
 __all__ = ["Budget", "Reproduction", "reproduce"]
 
@@ -196,11 +196,10 @@ STEPS = (
     "Theorems 1-2: balanced, random layouts, quadrotor",
     "zero dynamics: stable preset and parameter map",
     "scenarios: h1, h2, h3 (output zeroing)",
-    "movie",
     "what flies: relaxed hover, stabilized output zeroing",
     "basins: h1 vs h2 over initial attitudes",
     "rotor failure: paper, quadrotor, hexarotor",
-    "figures",
+    "figures and movie",
     "report",
 )
 
@@ -336,16 +335,9 @@ def _claims(ev: Evidence) -> list[claims.Claim]:
     ]
 
 
-def _failure_tables(max_size: int, settings: dict[str, object]) -> tuple[FailureTable, ...]:
-    """The rotor-failure tables, computed in a second process under this one's JAX cache
-    settings (:func:`_run`)."""
-    apply_cache_settings(settings)
-    return evidence.failure_tables(max_size)
-
-
-FAILURE_NICENESS = 10
-"""The failure tables' process yields the cores to the others: when the kernels compile cold,
-their process is on the critical path; when they load from the cache, a core is idle."""
+SECOND_PROCESS_NICENESS = 10
+"""The second processes yield the cores to the others: when the kernels compile cold, their
+process is on the critical path; when they load from the cache, a core is idle."""
 
 
 def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], list[Path]]:
@@ -353,15 +345,20 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
     figures.mkdir()
     data.mkdir()
     paper, stable = preset("paper"), preset("stable")
-    # the failure tables are JAX alone and need nothing of the other steps: a third process
-    # computes them while the warm-up's compiles the numba kernels the scenarios fly with
-    with (
-        warming_up("paper") as compiling,
-        offloaded(
-            _failure_tables, budget.failure_set_size, cache_settings(), nice=FAILURE_NICENESS
-        ) as failure_tables,
-        _Steps(list(STEPS), show) as steps,
-    ):
+    with contextlib.ExitStack() as stack:
+        # three processes: this one, the numba warm-up, and one for the failure tables, which
+        # are JAX alone and need nothing of the other steps
+        compiling = stack.enter_context(warming_up("paper"))
+        failing = stack.enter_context(
+            offloaded(
+                call_with_cache_settings,
+                cache_settings(),
+                failure_tables,
+                budget.failure_set_size,
+                nice=SECOND_PROCESS_NICENESS,
+            )
+        )
+        steps = stack.enter_context(_Steps(list(STEPS), show))
         analyses = steps.run(
             STEPS[0],
             lambda: Analyses(
@@ -372,15 +369,22 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         model, equilibria = steps.run(STEPS[1], lambda: _model_and_equilibria(paper, analyses))
         theorems = steps.run(STEPS[2], lambda: _theorems(analyses, budget))
         zero = steps.run(STEPS[3], lambda: _zero_dynamics(paper, stable, budget))
-        # the steps above are JAX alone: they run while the second process compiles the numba
-        # kernels that the steps below fly with
+        # the steps above are JAX alone: they run while the warm-up compiles the numba kernels
+        # that the steps below fly with
         scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget, compiling))
-        h3 = scenarios.h3_circle  # the movie, too, while the batch kernels compile
-        speed = h3.t_end / budget.movie_seconds
-        movie = steps.run(STEPS[5], lambda: animate(h3, stable, work / "movie.mp4", speed=speed))
-        flights = steps.run(STEPS[6], lambda: _flights(budget, compiling))
-        basins = steps.run(STEPS[7], lambda: _basins(budget, data, compiling))
-        failure = steps.run(STEPS[8], failure_tables.result)
+        drawing = stack.enter_context(
+            offloaded(
+                draw_scenarios,
+                work,
+                scenarios,
+                stable,
+                budget.movie_seconds,
+                nice=SECOND_PROCESS_NICENESS,
+            )
+        )
+        flights = steps.run(STEPS[5], lambda: _flights(budget, compiling))
+        basins = steps.run(STEPS[6], lambda: _basins(budget, data, compiling))
+        failure = steps.run(STEPS[7], failing.result)
         ev = Evidence(
             analyses=analyses,
             model=model,
@@ -393,7 +397,13 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
             flights=flights,
             failure=failure,
         )
-        files = [*steps.run(STEPS[9], lambda: write_figures(figures, ev)), movie]
+
+        def draw() -> list[Path]:
+            others = write_figures(figures, ev)
+            scenario_figures, movie = drawing.result()
+            return [*scenario_figures, *others, movie]
+
+        files = steps.run(STEPS[8], draw)
 
         def report() -> list[claims.Claim]:
             runs = {
@@ -416,5 +426,5 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
             files.append(render_html(work / "report.html", table, label, figures, runs, failure))
             return table
 
-        table = steps.run(STEPS[10], report)
+        table = steps.run(STEPS[9], report)
     return table, files

@@ -276,7 +276,7 @@ class WarmingUp:
             if not line:
                 self.process.wait()
                 return
-            self._ready.add(line.strip())
+            self._ready.add(line.decode().strip())
 
     def wait(self, timeout: float | None = None) -> int:
         """Return the process's exit status once every kernel is cached (0) or it failed."""
