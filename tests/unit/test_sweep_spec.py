@@ -235,7 +235,7 @@ def test_a_store_of_other_numeric_packages_is_refused_and_left_as_it_was(tmp_pat
 
 
 def test_the_source_digest_follows_the_code_and_data_alone(tmp_path):
-    from trirotor.sweeps.store import source_digest
+    from trirotor.provenance import source_digest
 
     (tmp_path / "model").mkdir()
     (tmp_path / "model" / "a.py").write_text("x = 1\n")

@@ -14,7 +14,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -23,6 +22,7 @@ from trirotor.analysis.equilibria import Equilibrium, euler_model_at
 from trirotor.analysis.scales import euler_scales
 from trirotor.model.dynamics import EulerModel, QuaternionModel
 from trirotor.model.reduced import YawReducedModel
+from trirotor.traces import stored_jit
 
 if TYPE_CHECKING:
     import control
@@ -69,10 +69,11 @@ class Linearization:
         )
 
 
-@eqx.filter_jit
+@stored_jit
 def jacobians(F: Callable[[jax.Array, jax.Array], jax.Array], x: jax.Array, u: jax.Array):
     """(dF/dx, dF/du) at (x, u) by forward-mode autodiff. A model's method F is a pytree, so
-    one compile serves every model of a structure (a failure table linearizes tens)."""
+    one compile serves every model of a structure (a failure table linearizes tens), and its
+    traced program is kept in the trace store (:func:`~trirotor.traces.stored_jit`)."""
     return jax.jacfwd(F, argnums=(0, 1))(x, u)
 
 

@@ -13,7 +13,6 @@ seeds; whether a solution exists is decided by the residual, which is always rep
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -33,6 +32,7 @@ from trirotor.model.dynamics import (
     traced_affine,
 )
 from trirotor.model.rotation import quaternion_from_euler
+from trirotor.traces import stored_program
 
 __all__ = [
     "Equilibrium",
@@ -150,21 +150,27 @@ class _Problem(eqx.Module):
         return r, J, x, u, euler_state_from_quaternion_state(x)
 
 
-@functools.cache
-def _compiled(structure: jax.tree_util.PyTreeDef) -> Callable[..., tuple[Array, ...]]:
-    """``problem.evaluate`` as a function of (the problem's leaves, z), for problems of one tree
-    structure, called through ``jax.jit``'s C++ dispatch: a search calls it thousands of times,
-    where ``eqx.filter_jit``'s Python partition of the problem costs about 0.7 ms a call (1.05
-    against 0.36 ms measured for the paper's trirotor). One compile per structure."""
-    return jax.jit(lambda leaves, z: structure.unflatten(leaves).evaluate(z))
+def _evaluate(problem: eqx.Module, z: Array) -> tuple[Array, ...]:
+    return problem.evaluate(z)
 
 
 def search_equations(problem: eqx.Module, spinning: bool) -> SearchEquations:
     """The :class:`SearchEquations` of a problem with an ``evaluate(z)`` method (an equinox module
-    whose leaves are arrays): the equilibrium searches' and the hover search's."""
-    evaluate = _compiled(jax.tree_util.tree_structure(problem))
-    leaves = jax.tree_util.tree_leaves(problem)
-    return SearchEquations(lambda z: evaluate(leaves, z), spinning)
+    whose leaves are arrays): the equilibrium searches' and the hover search's. The evaluation
+    is one program per problem structure (:func:`~trirotor.traces.stored_program`, kept in the
+    trace store), called through ``jax.jit``'s C++ dispatch: a search calls it thousands of
+    times, where ``eqx.filter_jit``'s Python partition of the problem costs about 0.7 ms a call
+    (1.05 against 0.36 ms measured for the paper's trirotor)."""
+    program: Callable[..., tuple[Array, ...]] | None = None
+    leaves: list[Array] = []
+
+    def evaluate(z: np.ndarray) -> tuple[Array, ...]:
+        nonlocal program, leaves
+        if program is None:  # the problem's leaves, then z
+            program, (*leaves, _) = stored_program(_evaluate, problem, z)
+        return program(*leaves, z)
+
+    return SearchEquations(evaluate, spinning)
 
 
 class SearchEquations:

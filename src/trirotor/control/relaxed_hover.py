@@ -23,6 +23,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -227,6 +228,20 @@ def relaxed_hover(
     return Design(controller, lin, lq.closed_loop_eigenvalues, eq)
 
 
+class _ZeroedLoop(eqx.Module):
+    """The yaw-free dynamics under u = alpha^-1 (v - beta) of output zeroing (at psi = 0,
+    Rz = I): a module, so that its linearization's traced program is kept by structure
+    (:func:`~trirotor.analysis.controllability.jacobians`)."""
+
+    reduced: YawReducedModel
+    design_loop: OutputZeroing
+
+    def __call__(self, r: Array, v: Array) -> Array:
+        x = self.reduced.full_state(r)
+        alpha, beta = self.design_loop.alpha_beta(0.0, x)
+        return self.reduced.F(r, jnp.linalg.solve(alpha, v - beta))
+
+
 def stabilized_output_zeroing(
     model: QuaternionModel,
     reference: Reference | None = None,
@@ -246,12 +261,7 @@ def stabilized_output_zeroing(
         euler, PositionOutput(SetPoint([0.0, 0.0, 0.0])), jnp.asarray(eq.euler_state)
     )
 
-    def closed_loop(r: Array, v: Array) -> Array:
-        """Yaw-free dynamics under u = alpha^-1 (v - beta) (at psi = 0, Rz = I)."""
-        x = reduced.full_state(r)
-        alpha, beta = design_loop.alpha_beta(0.0, x)
-        return reduced.F(r, jnp.linalg.solve(alpha, v - beta))
-
+    closed_loop = _ZeroedLoop(reduced, design_loop)
     lin = _linearize(reduced, closed_loop, eq, np.zeros(model.n_inputs), ("v_x", "v_y", "v_z"))
     hover_speed = float(np.max(np.abs(eq.rotor_speeds)))
     Q = limits.Q(hover_speed, model.n_inputs)

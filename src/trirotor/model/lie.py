@@ -16,13 +16,13 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
 from trirotor.model.airframe import unnamed
+from trirotor.traces import stored_jit
 
 __all__ = [
     "Decoupling",
@@ -66,7 +66,7 @@ def input_lie_derivative(h: Output, g: Callable[[Array], Array]) -> Callable[[Ar
     return Lgh
 
 
-@eqx.filter_jit
+@stored_jit
 def _input_rows(h: Output, f, g, t, x, k: int) -> tuple[Array, Array, Array]:
     """|L_g L_f^k h_i| and its round-off scale ||d(L_f^k h_i)/dx| |g||; compiled once per
     output/model structure."""

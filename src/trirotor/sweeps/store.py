@@ -11,7 +11,6 @@ overwrites whatever part of it was written.
 from __future__ import annotations
 
 import functools
-import hashlib
 import importlib.metadata
 import json
 import os
@@ -27,6 +26,7 @@ import tomli_w
 import xarray as xr
 import zarr
 
+from trirotor.provenance import source_digest
 from trirotor.simulation.runs import STATUSES
 from trirotor.sweeps.fields import SweepError
 from trirotor.sweeps.metrics import OUTCOMES
@@ -34,31 +34,18 @@ from trirotor.sweeps.plan import Plan
 from trirotor.sweeps.spec import Random
 from trirotor.trajectory import state_names
 
-__all__ = ["NUMERIC_PACKAGES", "SweepStore", "open_sweep", "sample_times", "source_digest"]
+__all__ = ["NUMERIC_PACKAGES", "SweepStore", "open_sweep", "sample_times"]
 
 NUMERIC_PACKAGES = ("trirotor", "numpy", "scipy", "jax", "jaxlib", "numba", "sympy")
 """The packages whose versions decide the numbers: a store resumes only with the same ones."""
 _RECORDED = (*NUMERIC_PACKAGES, "dask", "distributed", "zarr", "xarray")
 _SOURCE = "trirotor source"
 """The key of :func:`source_digest` among a store's recorded versions."""
-_PACKAGE = Path(__file__).resolve().parents[1]
 _FORMAT = "trirotor-sweep-1"
 _UNITS = {
     "t_end": "s", "final_position_error": "m", "initial_tilt_deg": "deg", "final_tilt_deg": "deg",
     "max_tilt_deg": "deg", "rotor_speed_margin": "1", "settling_time": "s",
 }  # fmt: skip
-
-
-@functools.cache
-def source_digest(root: Path = _PACKAGE) -> str:
-    """A digest of the code and data of the package at ``root`` (its ``.py`` and ``.toml``
-    files, by path and content): a development checkout changes without a new version number,
-    and a store resumes only with the code that started it."""
-    digest = hashlib.sha256()
-    for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml")):
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
-        digest.update(path.read_bytes() + b"\0")
-    return digest.hexdigest()[:20]
 
 
 @functools.cache
