@@ -3,22 +3,47 @@ that the second process computing them (the pipeline's) imports the analyses alo
 
 from __future__ import annotations
 
-from trirotor.analysis.failure import analyze_failure, failure_sets
+from collections.abc import Sequence
+
+from trirotor.analysis.failure import FailureAnalysis, analyze_failure, failure_sets
 from trirotor.model.airframe import preset
 from trirotor.model.dynamics import EulerModel
 from trirotor.reproduce.evidence_types import FailureTable
 
-__all__ = ["FAILURE_PRESETS", "failure_tables"]
+__all__ = ["FAILURE_PRESETS", "analyze_cases", "failure_cases", "failure_tables"]
 
 FAILURE_PRESETS = ("paper", "quadrotor", "hexarotor")
 
 
-def failure_tables(max_size: int) -> tuple[FailureTable, ...]:
-    """:func:`~trirotor.analysis.failure.analyze_failure` of every failure set up to
+def failure_cases(max_size: int) -> list[tuple[str, tuple[int, ...]]]:
+    """Every (preset, failed rotors) of the tables, in their order: each failure set up to
     ``max_size`` rotors (``failure_sets``) of each of :data:`FAILURE_PRESETS`."""
-    tables = []
-    for name in FAILURE_PRESETS:
-        model = EulerModel(preset(name))
-        sets = failure_sets(model.n_inputs, max_size=max_size)
-        tables.append(FailureTable(name, tuple(analyze_failure(model, s) for s in sets)))
-    return tuple(tables)
+    return [
+        (name, tuple(s))
+        for name in FAILURE_PRESETS
+        for s in failure_sets(preset(name).n_rotors, max_size=max_size)
+    ]
+
+
+def analyze_cases(cases: Sequence[tuple[str, tuple[int, ...]]]) -> list[FailureAnalysis]:
+    """:func:`~trirotor.analysis.failure.analyze_failure` of each (preset, failed rotors)."""
+    models: dict[str, EulerModel] = {}
+    return [
+        analyze_failure(models.setdefault(name, EulerModel(preset(name))), failed)
+        for name, failed in cases
+    ]
+
+
+def failure_tables(
+    max_size: int, analyses: Sequence[FailureAnalysis] | None = None
+) -> tuple[FailureTable, ...]:
+    """The table of each of :data:`FAILURE_PRESETS`: the analyses of :func:`failure_cases`
+    (``analyses``, in their order, when computed elsewhere)."""
+    cases = failure_cases(max_size)
+    analyses = analyze_cases(cases) if analyses is None else list(analyses)
+    if len(analyses) != len(cases):
+        raise ValueError(f"analyses: {len(analyses)} for the {len(cases)} failure cases")
+    return tuple(
+        FailureTable(name, tuple(a for (n, _), a in zip(cases, analyses, strict=True) if n == name))
+        for name in FAILURE_PRESETS
+    )

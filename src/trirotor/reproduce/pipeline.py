@@ -27,7 +27,7 @@ from trirotor.files import check_output_folder, replace_folder, temporary_folder
 from trirotor.jax_cache import cache_settings, call_with_cache_settings
 from trirotor.model.airframe import Airframe, preset
 from trirotor.model.dynamics import EulerModel
-from trirotor.processes import offloaded
+from trirotor.processes import Offloaded, offloaded
 from trirotor.reproduce import claims, evidence, flight_claims
 from trirotor.reproduce.evidence_types import (
     Analyses,
@@ -35,6 +35,7 @@ from trirotor.reproduce.evidence_types import (
     BasinMap,
     EquilibriaEvidence,
     Evidence,
+    FailureTable,
     Flight,
     FlightEvidence,
     FlightSummary,
@@ -44,7 +45,7 @@ from trirotor.reproduce.evidence_types import (
     TheoremEvidence,
     ZeroDynamicsEvidence,
 )
-from trirotor.reproduce.failures import failure_tables
+from trirotor.reproduce.failures import analyze_cases, failure_cases, failure_tables
 from trirotor.reproduce.figures import draw_scenarios, write_figures
 from trirotor.reproduce.render import render_html, render_markdown
 from trirotor.scenarios import load_scenario
@@ -340,6 +341,18 @@ SECOND_PROCESS_NICENESS = 10
 process is on the critical path; when they load from the cache, a core is idle."""
 
 
+FAILURE_PROCESSES = 2
+"""The failure cases are dealt in turn to this many processes: in a warm full run the tables
+(62 hover searches, about 55 s in one process) outlast every other step together."""
+
+
+def _failure_tables(budget: Budget, failing: list[Offloaded]) -> tuple[FailureTable, ...]:
+    """The tables from the cases' analyses, case k from ``failing[k % n]``."""
+    parts = [job.result() for job in failing]
+    n, m = sum(map(len, parts)), len(parts)
+    return failure_tables(budget.failure_set_size, [parts[k % m][k // m] for k in range(n)])
+
+
 def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], list[Path]]:
     figures, data = work / "figures", work / "data"
     figures.mkdir()
@@ -349,15 +362,19 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         # three processes: this one, the numba warm-up, and one for the failure tables, which
         # are JAX alone and need nothing of the other steps
         compiling = stack.enter_context(warming_up("paper"))
-        failing = stack.enter_context(
-            offloaded(
-                call_with_cache_settings,
-                cache_settings(),
-                failure_tables,
-                budget.failure_set_size,
-                nice=SECOND_PROCESS_NICENESS,
+        cases = failure_cases(budget.failure_set_size)
+        failing = [
+            stack.enter_context(
+                offloaded(
+                    call_with_cache_settings,
+                    cache_settings(),
+                    analyze_cases,
+                    cases[k::FAILURE_PROCESSES],
+                    nice=SECOND_PROCESS_NICENESS,
+                )
             )
-        )
+            for k in range(FAILURE_PROCESSES)
+        ]
         steps = stack.enter_context(_Steps(list(STEPS), show))
         analyses = steps.run(
             STEPS[0],
@@ -384,7 +401,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         )
         flights = steps.run(STEPS[5], lambda: _flights(budget, compiling))
         basins = steps.run(STEPS[6], lambda: _basins(budget, data, compiling))
-        failure = steps.run(STEPS[7], failing.result)
+        failure = steps.run(STEPS[7], lambda: _failure_tables(budget, failing))
         ev = Evidence(
             analyses=analyses,
             model=model,
