@@ -148,13 +148,12 @@ def stored_program(fn: Callable, *args: Any) -> tuple[Callable, list]:
     folder = trace_folder()
     key = _key(fn, dynamic, static) if folder is not None and _lapack_ready() else None
     if key is not None:
-        if key not in _stored:
-            try:
-                exported = _load_or_export(folder / f"{key}.jaxexport", flat, leaves)
-            except (ValueError, TypeError, NotImplementedError, ImportError):
-                pass  # not exportable (a callback, an unregistered output type): not stored
-            else:
-                _stored[key] = jax.jit(exported.call)
+        # not exportable (a callback, an unregistered output type): traced here alone
+        with contextlib.suppress(ValueError, TypeError, NotImplementedError, ImportError):
+            if key not in _stored:
+                _stored[key] = jax.jit(
+                    _load_or_export(folder / f"{key}.jaxexport", flat, leaves).call
+                )
         if key in _stored:
             return _stored[key], leaves
     try:

@@ -29,74 +29,23 @@ from trirotor.model.airframe import Airframe, preset
 from trirotor.model.dynamics import EulerModel
 from trirotor.processes import Offloaded, offloaded
 from trirotor.reproduce import claims, evidence, flight_claims
+from trirotor.reproduce.budget import FULL, QUICK, Budget
 from trirotor.reproduce.evidence_types import (
     Analyses,
-    BasinEvidence,
-    BasinMap,
     EquilibriaEvidence,
     Evidence,
     FailureTable,
-    Flight,
-    FlightEvidence,
-    FlightSummary,
     ModelEvidence,
-    ScenarioRuns,
-    SpinAndOrbit,
     TheoremEvidence,
     ZeroDynamicsEvidence,
 )
 from trirotor.reproduce.failures import analyze_cases, failure_cases, failure_tables
 from trirotor.reproduce.figures import draw_scenarios, write_figures
+from trirotor.reproduce.flights import basin_evidence, flight_evidence, scenario_runs
 from trirotor.reproduce.render import render_html, render_markdown
-from trirotor.scenarios import load_scenario
-from trirotor.simulation.fast import WarmingUp, warming_up
+from trirotor.simulation.fast import warming_up
 
 __all__ = ["Budget", "Reproduction", "reproduce"]
-
-
-@dataclass(frozen=True)
-class Budget:
-    """How much is run: the full reproduction or the quick one used by the tests (whose
-    rotor-failure tables hold the single failures only, ``failure_set_size`` 1)."""
-
-    basin_points: int
-    """The basin maps' roll x pitch grid: basin_points x basin_points starts."""
-    basin_half_width_deg: float
-    basin_duration: float
-    recovery_runs: int
-    theorem2_layouts: int
-    scenario_duration: float | None
-    """None: each scenario's own duration."""
-    map_points: int
-    movie_seconds: float
-    failure_set_size: int  # the rotor-failure tables' largest set (3: singles, pairs, triples)
-
-
-FULL = Budget(
-    basin_points=32,
-    basin_half_width_deg=45.0,
-    basin_duration=40.0,
-    recovery_runs=20,
-    theorem2_layouts=10,
-    scenario_duration=None,
-    map_points=12,
-    movie_seconds=10.0,
-    failure_set_size=3,
-)
-QUICK = Budget(
-    basin_points=4,
-    basin_half_width_deg=45.0,
-    basin_duration=6.0,
-    recovery_runs=3,
-    theorem2_layouts=2,
-    scenario_duration=4.0,
-    map_points=4,
-    movie_seconds=2.0,
-    failure_set_size=1,  # single failures only
-)
-
-BACKEND = "numba"
-"""Every closed-loop run: the compiled kernels, which the tests hold to the diffrax simulator."""
 
 
 @dataclass(frozen=True)
@@ -134,48 +83,6 @@ class _Steps:
         result = fn()
         self.progress.advance(self.task)
         return result
-
-
-def _scenario(name: str, budget: Budget, **overrides: Any):
-    sc = load_scenario(name)
-    if budget.scenario_duration is not None:
-        overrides.setdefault("duration", min(budget.scenario_duration, sc.data["duration"]))
-        if "switch" in sc.data["reference"]:
-            overrides.setdefault("reference.switch.time", 0.5 * overrides["duration"])
-    return sc.with_overrides(overrides) if overrides else sc
-
-
-def _flight(kind: str, budget: Budget, upright_deg: float = 1.0) -> Flight:
-    """A hover-stabilizing design on the paper preset: perturbed starts, then the paper's move.
-
-    The perturbed starts use the move's controller before its target switch (one design)."""
-    name = "relaxed-hover-move" if kind == "relaxed_hover" else "stabilized-oz-move"
-    move = _scenario(name, budget)
-    setup = move.setup()
-    before_switch = float(move.data["reference"]["switch"]["time"])
-    recovery = move.with_overrides({"duration": min(before_switch, 20.0)})
-    recovered, _ = evidence.basin(
-        recovery,
-        budget.recovery_runs,
-        max_tilt_deg=20.0,
-        upright_deg=upright_deg,
-        seed=1,
-        backend=BACKEND,
-        setup=setup,
-    )
-    traj = move.run(backend=BACKEND, setup=setup)
-    d = recovered.summary()
-    summary = FlightSummary(
-        closed_loop_stable=setup.design.stable,
-        closed_loop_max_real=float(setup.design.closed_loop_eigenvalues.real.max()),
-        runs=d.runs,
-        upright_fraction=d.upright_fraction,
-        upright_threshold_deg=upright_deg,
-        move_status=traj.status,
-        move_final_error=float(np.linalg.norm(traj.position[-1] - traj.reference[-1])),
-        move_max_tilt_deg=float(evidence.tilt_deg(traj.x, setup.hover).max()),
-    )
-    return Flight(summary, traj)
 
 
 def _write_json(path: Path, data: Any) -> Path:
@@ -221,36 +128,6 @@ def reproduce(
     return Reproduction(out, table, files, time.perf_counter() - start)
 
 
-_BASINS = (
-    ("h1", "h1-setpoint", "stable"),
-    ("h2", "h2-spiral", "stable"),
-    ("h1", "h1-setpoint", "paper"),
-    ("h2", "h2-spiral", "paper"),
-)
-
-
-def _basins(budget: Budget, data: Path, compiling: WarmingUp) -> BasinEvidence:
-    """The roll x pitch basin maps, each a sweep whose store is data/basin-OUTPUT-AIRFRAME.zarr."""
-    compiling.wait_for("simulate_lanes")  # fixed-step sweeps
-    out: dict[str, dict[str, BasinMap]] = {"h1": {}, "h2": {}}
-    for output, name, airframe in _BASINS:
-        overrides: dict[str, Any] = {
-            "airframe": airframe,
-            "duration": budget.basin_duration,
-            "saveat": 101,
-        }
-        if "switch" in load_scenario(name).data["reference"]:
-            overrides["reference.switch.time"] = 1e9  # the basin is about the first target
-        out[output][airframe] = evidence.basin_map(
-            name,
-            data / f"basin-{output}-{airframe}.zarr",
-            points=budget.basin_points,
-            half_width_deg=budget.basin_half_width_deg,
-            overrides=overrides,
-        )
-    return BasinEvidence(h1=out["h1"], h2=out["h2"])
-
-
 def _model_and_equilibria(
     paper: Airframe, analyses: Analyses
 ) -> tuple[ModelEvidence, EquilibriaEvidence]:
@@ -288,30 +165,6 @@ def _zero_dynamics(paper: Airframe, stable: Airframe, budget: Budget) -> ZeroDyn
             ("d_r", np.geomspace(1e-4, 1e-1, n)),
             ("j", np.geomspace(1e-4, 5e-3, n)),
         ),
-    )
-
-
-def _scenarios(budget: Budget, compiling: WarmingUp) -> tuple[ScenarioRuns, SpinAndOrbit]:
-    names = ("h1-setpoint", "h1-paper-airframe", "h2-spiral", "h3-circle")
-    scenarios = {name: _scenario(name, budget) for name in names}
-    setups = {name: sc.setup() for name, sc in scenarios.items()}  # JAX, beside numba's compile
-    compiling.wait_for("simulate_one")  # numba's compile in a second process (warming_up)
-    run = {name: scenarios[name].run(backend=BACKEND, setup=setups[name]) for name in names}
-    runs = ScenarioRuns(
-        h1_setpoint=run["h1-setpoint"],
-        h1_paper_airframe=run["h1-paper-airframe"],
-        h2_spiral=run["h2-spiral"],
-        h3_circle=run["h3-circle"],
-    )
-    h3 = load_scenario("h3-circle").data["reference"]
-    return runs, evidence.spin_and_orbit(runs.h3_circle, float(h3["frequency"]))
-
-
-def _flights(budget: Budget, compiling: WarmingUp) -> FlightEvidence:
-    compiling.wait_for("simulate_batch")  # the perturbed starts: an adaptive batch
-    return FlightEvidence(
-        relaxed_hover=_flight("relaxed_hover", budget),
-        stabilized_output_zeroing=_flight("stabilized_output_zeroing", budget),
     )
 
 
@@ -388,7 +241,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         zero = steps.run(STEPS[3], lambda: _zero_dynamics(paper, stable, budget))
         # the steps above are JAX alone: they run while the warm-up compiles the numba kernels
         # that the steps below fly with
-        scenarios, h3_numbers = steps.run(STEPS[4], lambda: _scenarios(budget, compiling))
+        scenarios, h3_numbers = steps.run(STEPS[4], lambda: scenario_runs(budget, compiling))
         drawing = stack.enter_context(
             offloaded(
                 draw_scenarios,
@@ -399,8 +252,8 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
                 nice=SECOND_PROCESS_NICENESS,
             )
         )
-        flights = steps.run(STEPS[5], lambda: _flights(budget, compiling))
-        basins = steps.run(STEPS[6], lambda: _basins(budget, data, compiling))
+        flights = steps.run(STEPS[5], lambda: flight_evidence(budget, compiling))
+        basins = steps.run(STEPS[6], lambda: basin_evidence(budget, data, compiling))
         failure = steps.run(STEPS[7], lambda: _failure_tables(budget, failing))
         ev = Evidence(
             analyses=analyses,
