@@ -21,9 +21,7 @@ import contextlib
 import functools
 import hashlib
 import io
-import os
 import pickle
-import tempfile
 import types
 from collections.abc import Callable
 from pathlib import Path
@@ -33,6 +31,7 @@ import equinox as eqx
 import jax
 from jax import export
 
+from trirotor.files import temporary_file
 from trirotor.provenance import source_digest
 
 __all__ = ["TRACES_FOLDER", "stored_jit", "stored_program", "trace_folder"]
@@ -116,15 +115,8 @@ def _load_or_export(path: Path, flat: Callable, leaves: list) -> export.Exported
     exported = export.export(jax.jit(flat))(*leaves)
     data = exported.serialize()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            os.fchmod(f.fileno(), 0o644)  # as the compilation cache's files (mkstemp: 0600)
-        os.replace(tmp, path)  # whole or not at all, for a process reading beside this one
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with temporary_file(path) as tmp:  # whole or not at all, for a process reading beside this
+        tmp.write_bytes(data)
     return exported
 
 
