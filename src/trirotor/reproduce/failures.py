@@ -4,15 +4,25 @@ that the second process computing them (the pipeline's) imports the analyses alo
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TypeVar
 
 from trirotor.analysis.failure import FailureAnalysis, analyze_failure, failure_sets
 from trirotor.model.airframe import preset
 from trirotor.model.dynamics import EulerModel
 from trirotor.reproduce.evidence_types import FailureTable
 
-__all__ = ["FAILURE_PRESETS", "analyze_cases", "failure_cases", "failure_tables"]
+__all__ = [
+    "FAILURE_PRESETS",
+    "analyze_cases",
+    "dealt",
+    "failure_cases",
+    "failure_tables",
+    "gathered",
+]
 
 FAILURE_PRESETS = ("paper", "quadrotor", "hexarotor")
+
+T = TypeVar("T")
 
 
 def failure_cases(max_size: int) -> list[tuple[str, tuple[int, ...]]]:
@@ -47,3 +57,15 @@ def failure_tables(
         FailureTable(name, tuple(a for (n, _), a in zip(cases, analyses, strict=True) if n == name))
         for name in FAILURE_PRESETS
     )
+
+
+def dealt(cases: Sequence[T], n: int) -> list[list[T]]:
+    """``cases`` dealt in turn into ``n`` parts (case k to part k % n), so that each part has
+    some of every preset's cases, cheap and dear alike; :func:`gathered` undoes it."""
+    return [list(cases[k::n]) for k in range(n)]
+
+
+def gathered(parts: Sequence[Sequence[T]]) -> list[T]:
+    """The items of :func:`dealt` parts (or of values computed from them) in the cases' order."""
+    m = len(parts)
+    return [parts[k % m][k // m] for k in range(sum(map(len, parts)))]

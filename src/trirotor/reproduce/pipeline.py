@@ -27,19 +27,24 @@ from trirotor.files import check_output_folder, replace_folder, temporary_folder
 from trirotor.jax_cache import cache_settings, call_with_cache_settings
 from trirotor.model.airframe import Airframe, preset
 from trirotor.model.dynamics import EulerModel
-from trirotor.processes import Offloaded, offloaded
+from trirotor.processes import offloaded
 from trirotor.reproduce import claims, evidence, flight_claims
 from trirotor.reproduce.budget import FULL, QUICK, Budget
 from trirotor.reproduce.evidence_types import (
     Analyses,
     EquilibriaEvidence,
     Evidence,
-    FailureTable,
     ModelEvidence,
     TheoremEvidence,
     ZeroDynamicsEvidence,
 )
-from trirotor.reproduce.failures import analyze_cases, failure_cases, failure_tables
+from trirotor.reproduce.failures import (
+    analyze_cases,
+    dealt,
+    failure_cases,
+    failure_tables,
+    gathered,
+)
 from trirotor.reproduce.figures import draw_scenarios, write_figures
 from trirotor.reproduce.flights import basin_evidence, flight_evidence, scenario_runs
 from trirotor.reproduce.render import render_html, render_markdown
@@ -196,14 +201,7 @@ process is on the critical path; when they load from the cache, a core is idle."
 
 FAILURE_PROCESSES = 2
 """The failure cases are dealt in turn to this many processes: in a warm full run the tables
-(62 hover searches, about 55 s in one process) outlast every other step together."""
-
-
-def _failure_tables(budget: Budget, failing: list[Offloaded]) -> tuple[FailureTable, ...]:
-    """The tables from the cases' analyses, case k from ``failing[k % n]``."""
-    parts = [job.result() for job in failing]
-    n, m = sum(map(len, parts)), len(parts)
-    return failure_tables(budget.failure_set_size, [parts[k % m][k // m] for k in range(n)])
+(61 failure analyses, about 55 s in one process) outlast every other step together."""
 
 
 def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], list[Path]]:
@@ -222,11 +220,11 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
                     call_with_cache_settings,
                     cache_settings(),
                     analyze_cases,
-                    cases[k::FAILURE_PROCESSES],
+                    part,
                     nice=SECOND_PROCESS_NICENESS,
                 )
             )
-            for k in range(FAILURE_PROCESSES)
+            for part in dealt(cases, FAILURE_PROCESSES)
         ]
         steps = stack.enter_context(_Steps(list(STEPS), show))
         analyses = steps.run(
@@ -254,7 +252,12 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         )
         flights = steps.run(STEPS[5], lambda: flight_evidence(budget, compiling))
         basins = steps.run(STEPS[6], lambda: basin_evidence(budget, data, compiling))
-        failure = steps.run(STEPS[7], lambda: _failure_tables(budget, failing))
+        failure = steps.run(
+            STEPS[7],
+            lambda: failure_tables(
+                budget.failure_set_size, gathered([job.result() for job in failing])
+            ),
+        )
         ev = Evidence(
             analyses=analyses,
             model=model,
