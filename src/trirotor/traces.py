@@ -11,6 +11,10 @@ trirotor's :func:`~trirotor.provenance.source_digest`, the versions of JAX, jaxl
 numpy, and the x64 flag. A key that names code outside trirotor and those libraries (a user's
 model class, a closure) is not stored: that code could change with nothing in the key to say so.
 
+A program is exported and first compiled under a file lock of its key, so that processes that
+need it at once (the reproduction's, a test run's workers) export and compile it once: the
+others wait, then load the program from the store and its executable from JAX's cache.
+
 The store is on while JAX's persistent compilation cache is
 (:func:`trirotor.jax_cache.enable_jax_cache`), in its folder's ``trirotor-traces``.
 """
@@ -21,6 +25,7 @@ import contextlib
 import functools
 import hashlib
 import io
+import os
 import pickle
 import types
 from collections.abc import Callable
@@ -29,6 +34,7 @@ from typing import Any
 
 import equinox as eqx
 import jax
+from filelock import FileLock
 from jax import export
 
 from trirotor.files import temporary_file
@@ -109,15 +115,22 @@ def _lapack_ready() -> bool:
     return True
 
 
-def _load_or_export(path: Path, flat: Callable, leaves: list) -> export.Exported:
-    with contextlib.suppress(Exception):  # absent, or unreadable: exported again
-        return export.deserialize(bytearray(path.read_bytes()))
-    exported = export.export(jax.jit(flat))(*leaves)
-    data = exported.serialize()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with temporary_file(path) as tmp:  # whole or not at all, for a process reading beside this
-        tmp.write_bytes(data)
-    return exported
+def _load_or_export(path: Path, flat: Callable, leaves: list) -> Callable:
+    """The stored program at ``path`` (exported there first if absent or unreadable), compiled
+    (from JAX's cache when another process compiled it), under the key's file lock."""
+    with contextlib.suppress(OSError):  # a read-only store is read
+        path.parent.mkdir(parents=True, exist_ok=True)
+    writable = os.access(path.parent, os.W_OK)
+    with FileLock(path.with_suffix(".lock")) if writable else contextlib.nullcontext():
+        try:
+            exported = export.deserialize(bytearray(path.read_bytes()))
+        except Exception:  # absent, or unreadable: exported again
+            exported = export.export(jax.jit(flat))(*leaves)
+            with temporary_file(path) as tmp:  # whole or not at all, for a process reading it
+                tmp.write_bytes(exported.serialize())
+        program = jax.jit(exported.call)
+        jax.block_until_ready(program(*leaves))  # compiled, and in JAX's cache, inside the lock
+    return program
 
 
 _stored: dict[str, Callable] = {}
@@ -143,9 +156,7 @@ def stored_program(fn: Callable, *args: Any) -> tuple[Callable, list]:
         # not exportable (a callback, an unregistered output type): traced here alone
         with contextlib.suppress(ValueError, TypeError, NotImplementedError, ImportError):
             if key not in _stored:
-                _stored[key] = jax.jit(
-                    _load_or_export(folder / f"{key}.jaxexport", flat, leaves).call
-                )
+                _stored[key] = _load_or_export(folder / f"{key}.jaxexport", flat, leaves)
         if key in _stored:
             return _stored[key], leaves
     try:
