@@ -259,7 +259,7 @@ def _raw_batch(X: np.ndarray, duration: float, dt: float):
 
 def fast_batch(budget: Budget) -> dict[str, Any]:
     """``h2-spiral`` from ``budget.batch`` perturbed initial states on all cores: the raw batch
-    kernels, per run (``simulate_batch``) and in lockstep (``simulate_lanes``), alternated, best
+    kernels, per run (``simulate_runs``) and in lockstep (``simulate_lanes``), alternated, best
     of ``budget.repeat`` each; then through ``simulate()`` (lanes, Trajectory objects
     included)."""
     plant, controller, x0 = measure.scenario("h2-spiral")

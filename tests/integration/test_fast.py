@@ -141,7 +141,7 @@ def test_a_jax_start_runs_on_the_kernel_a_numpy_start_compiled(h2_spiral):
     plant, controller, x0 = h2_spiral
     options = {"saveat": 3, "backend": "numba", "solver": "rk4", "dt": 1e-3}
     own = simulate(plant, controller, np.array(x0), (0.0, 0.01), **options)
-    serial = compile_model(plant).module.simulate_one
+    serial = compile_model(plant).module.simulate_runs
     signatures = list(serial.overloads)
     shared = simulate(plant, controller, jnp.asarray(x0), (0.0, 0.01), **options)
     assert list(serial.overloads) == signatures
@@ -157,7 +157,7 @@ def test_a_jax_start_runs_on_the_kernel_a_numpy_start_compiled(h2_spiral):
 @pytest.mark.slow  # the second process compiles the module unless the run has (~45 s)
 def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_cache):
     """The second process of ``warming_up`` (reproduce starts it with the analyses) leaves
-    the serial, lanes and batch kernels in the run's kernel cache, each reported as soon as it
+    the per-run and lanes kernels in the run's kernel cache, each reported as soon as it
     is there, and a caller that leaves first kills it."""
     from trirotor.simulation.fast import WARM_UP_ORDER, compile_model, warming_up
 
@@ -173,7 +173,7 @@ def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_
             compiling.wait_for(entry)
             assert cached(entry), entry
         assert compiling.wait(timeout=300) == 0
-    assert [e for e, _, _ in WARM_UP_ORDER] == ["simulate_one", "simulate_batch", "simulate_lanes"]
+    assert [e for e, _, _ in WARM_UP_ORDER] == ["simulate_runs", "simulate_lanes"]
     with warming_up("paper") as left:
         pass
     assert left.process.returncode == -signal.SIGKILL
@@ -208,9 +208,9 @@ print(json.dumps({"finite": bool(np.isfinite(out).all()),
 @pytest.mark.slow  # two processes import the module, and one compiles its rhs kernel (~5 s)
 def test_two_processes_compile_a_module_once(tmp_path, kernel_cache):
     """Two processes that first need the same kernel at the same time, from an empty numba
-    cache: one compiles it, the other waits on the entry's lock (``CompiledModel.run``, the route
-    of every simulation) and loads what it wrote. The rhs kernel stands for every entry: it
-    compiles in about a second where the serial integrator takes half a minute, so the
+    cache: one compiles it, the other waits on the entry's lock (``CompiledModel.compiled``,
+    the route of every simulation) and loads what it wrote. The rhs kernel stands for every
+    entry: it compiles in about a second where the integrator takes twenty, so the
     processes meet at a barrier before they call it (without the lock, both compile). The
     module's source is this run's (generated once per run), copied to a folder of its own."""
     source = compile_model(QuaternionModel(preset("paper"))).path
@@ -245,7 +245,7 @@ def test_second_process_loads_the_cached_kernels(kernel_cache):
         from trirotor import QuaternionModel, preset
         from trirotor.simulation.fast import warm_up
         k = warm_up(QuaternionModel(preset("paper")))
-        names = ("simulate_one", "simulate_batch", "simulate_lanes", "rhs")
+        names = ("simulate_runs", "simulate_lanes", "rhs")
         stats = {n: getattr(k.module, n).stats for n in names}
         print(json.dumps({
             "path": str(k.path), "generated": k.generated,

@@ -1,5 +1,5 @@
 """The lanes kernel (``simulate_lanes``: RK4 runs in lockstep, LANES at a time) against the per-run
-batch kernel (``simulate_batch``) on the same runs: every output equal, bit for bit, with the
+kernel (``simulate_runs``) on the same runs: every output equal, bit for bit, with the
 statuses of runs that stop at t0, part way and at max_steps, in full and partial blocks, with
 per-run airframes, limits and references.
 

@@ -73,7 +73,7 @@ def scenario_runs(budget: Budget, compiling: WarmingUp) -> tuple[ScenarioRuns, S
     names = ("h1-setpoint", "h1-paper-airframe", "h2-spiral", "h3-circle")
     scenarios = {name: _scenario(name, budget) for name in names}
     setups = {name: sc.setup() for name, sc in scenarios.items()}  # JAX, beside numba's compile
-    compiling.wait_for("simulate_one")  # numba's compile in a second process (warming_up)
+    compiling.wait_for("simulate_runs")  # numba's compile in a second process (warming_up)
     run = {name: scenarios[name].run(backend=BACKEND, setup=setups[name]) for name in names}
     runs = ScenarioRuns(
         h1_setpoint=run["h1-setpoint"],
@@ -85,8 +85,9 @@ def scenario_runs(budget: Budget, compiling: WarmingUp) -> tuple[ScenarioRuns, S
     return runs, evidence.spin_and_orbit(runs.h3_circle, float(h3["frequency"]))
 
 
-def flight_evidence(budget: Budget, compiling: WarmingUp) -> FlightEvidence:
-    compiling.wait_for("simulate_batch")  # the perturbed starts: an adaptive batch
+def flight_evidence(budget: Budget) -> FlightEvidence:
+    """Relaxed hover and stabilized output zeroing: each a move and a batch of perturbed starts
+    (an adaptive batch, on the kernel :func:`scenario_runs` waited for)."""
     return FlightEvidence(
         relaxed_hover=_flight("relaxed_hover", budget),
         stabilized_output_zeroing=_flight("stabilized_output_zeroing", budget),

@@ -250,7 +250,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
                 nice=SECOND_PROCESS_NICENESS,
             )
         )
-        flights = steps.run(STEPS[5], lambda: flight_evidence(budget, compiling))
+        flights = steps.run(STEPS[5], lambda: flight_evidence(budget))
         basins = steps.run(STEPS[6], lambda: basin_evidence(budget, data, compiling))
         failure = steps.run(
             STEPS[7],

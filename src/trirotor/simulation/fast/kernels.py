@@ -211,7 +211,7 @@ class CompiledModel:
     Attributes:
         n_rotors, reaction, rotor_drag: what it was generated for.
         path: the generated source in the kernel cache.
-        module: the imported module (``rhs``, ``position_terms``, ``simulate_batch``, ...).
+        module: the imported module (``rhs``, ``position_terms``, ``simulate_runs``, ...).
         generated: True if this process wrote the source (False: it was in the cache).
     """
 
@@ -252,17 +252,22 @@ class CompiledModel:
         self.rhs(kernel_array(x), kernel_array(u), kernel_array(p), out)
         return out
 
-    def run(self, entry: str, *args: Any) -> Any:
-        """``module.entry(*args)``, compiled first under a lock of the module's entry (unless the
-        cache is read-only): a process that needs a kernel another is compiling waits and
-        loads it from the disk cache, and it may load one kernel while another compiles."""
+    def compiled(self, entry: str, *args: Any) -> Any:
+        """The dispatcher ``module.entry``, compiled for ``args`` first under a lock of the
+        module's entry (unless the cache is read-only): a process that needs a kernel another is
+        compiling waits and loads it from the disk cache, and it may load one kernel while
+        another compiles."""
         dispatcher = getattr(self.module, entry)
         signature = tuple(dispatcher.typeof_pyval(a) for a in args)
         if signature not in dispatcher.overloads:
             lock = self.path.with_suffix(f".{entry}.lock")
             with FileLock(lock) if os.access(lock.parent, os.W_OK) else contextlib.nullcontext():
                 dispatcher.compile(signature)  # from the disk cache if another process wrote it
-        return dispatcher(*args)
+        return dispatcher
+
+    def run(self, entry: str, *args: Any) -> Any:
+        """``module.entry(*args)``, compiled first as by :meth:`compiled`."""
+        return self.compiled(entry, *args)(*args)
 
     def lower(self, controller: Any) -> LoweredController:
         """The law code and run-time vector cp of ``controller`` in this module (None: zero
@@ -381,7 +386,7 @@ def compile_model(
 
     The module holds the built-in laws; ``controller``, if its structure is not one of them,
     selects a module that holds its law alone (once per structure and law code, ``law_code``).
-    numba compiles each kernel on its first call (:meth:`CompiledModel.run`); :func:`warm_up`
+    numba compiles each kernel on its first call (:meth:`CompiledModel.compiled`); :func:`warm_up`
     does it ahead."""
     from trirotor.simulation.fast.lowering import builtin_keys, law_code, law_key
 

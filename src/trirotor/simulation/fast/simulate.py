@@ -1,7 +1,8 @@
 """The numba backend of :func:`trirotor.simulation.simulate`: runs and their Trajectory objects.
 
 Each run is integrated by the generated kernel module of the plant (:mod:`trirotor.simulation.fast.
-kernels`), a batch in parallel over the CPU cores (numba ``prange``), with the reference
+kernels`), a batch in parallel over the CPU cores (threads running chunks of it through kernels
+that release the GIL: ``NUMBA_NUM_THREADS`` of them), with the reference
 simulator's options, events and stopping rules; the results become the same
 :class:`~trirotor.trajectory.Trajectory` objects, status and message included.
 """
@@ -11,9 +12,12 @@ from __future__ import annotations
 import contextlib
 import math
 import subprocess
+import threading
 from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import numba
 import numpy as np
 
 from trirotor.model.dynamics import QuaternionModel
@@ -33,6 +37,7 @@ from trirotor.trajectory import Trajectory
 __all__ = [
     "WARM_UP_ORDER",
     "WarmingUp",
+    "in_threads",
     "integrate_runs",
     "plant_parameters",
     "run_batch",
@@ -68,6 +73,40 @@ def _settings(opts: Any, t0: float, t1: float) -> tuple[Any, np.ndarray]:
         dtype=np.float64,
     )  # fmt: skip
     return method, settings
+
+
+CHUNKS_PER_THREAD = 16
+"""A batch is cut into about this many chunks per thread, which the threads take in turn: runs
+of unequal length still end together, and a chunk's call costs little beside its runs."""
+
+
+def in_threads(call: Callable[[int, int], None], n: int, threads: int | None = None) -> None:
+    """``call(lo, hi)`` over chunks of items 0..n-1, on ``threads`` threads (default:
+    ``numba.config.NUMBA_NUM_THREADS``; one: in this thread). ``call`` is a kernel that releases
+    the GIL. Ctrl-C in the caller stops the threads taking chunks; those running end theirs."""
+    threads = min(numba.config.NUMBA_NUM_THREADS if threads is None else threads, n)
+    if threads <= 1:
+        call(0, n)
+        return
+    size = -(-n // (threads * CHUNKS_PER_THREAD))
+    starts = iter(range(0, n, size))
+    lock, stop = threading.Lock(), threading.Event()
+
+    def worker() -> None:
+        while not stop.is_set():
+            with lock:
+                lo = next(starts, None)
+            if lo is None:
+                return
+            call(lo, min(lo + size, n))
+
+    pool = ThreadPoolExecutor(threads, thread_name_prefix="trirotor-kernel")
+    try:
+        for future in [pool.submit(worker) for _ in range(threads)]:
+            future.result()
+    finally:
+        stop.set()
+        pool.shutdown(wait=False)
 
 
 def run_batch(
@@ -127,26 +166,18 @@ def run_batch(
         bool(method.fsal),
         settings,
     )
+    outputs = (
+        out["t"], out["x"], out["u"], out["y"], out["r"], out["status"], out["count"],
+        out["stats"],
+    )  # fmt: skip
     if lanes or (lanes is None and lockstep and N > 1 and not faulted):
-        kernels.run(
-            "simulate_lanes",
-            x0s, ps, kind, cps, method_args[0], method_args[1], settings, limits,
-            out["t"], out["x"], out["u"], out["y"], out["r"], out["status"], out["count"],
-            out["stats"],
-        )  # fmt: skip
-    elif N == 1:  # no thread pool: the serial kernel alone (compiled without parfors)
-        out["status"][0], out["count"][0] = kernels.run(
-            "simulate_one",
-            x0s[0], ps[0], kind, cps[0], *method_args, limits[0],
-            out["t"][0], out["x"][0], out["u"][0], out["y"][0], out["r"][0], out["stats"][0],
-        )  # fmt: skip
+        entry, items = "simulate_lanes", -(-N // kernels.module.LANES)  # blocks of LANES runs
+        args = (x0s, ps, kind, cps, method_args[0], method_args[1], settings, limits, *outputs)
     else:
-        kernels.run(
-            "simulate_batch",
-            x0s, ps, kind, cps, *method_args, limits,
-            out["t"], out["x"], out["u"], out["y"], out["r"], out["status"], out["count"],
-            out["stats"],
-        )  # fmt: skip
+        entry, items = "simulate_runs", N
+        args = (x0s, ps, kind, cps, *method_args, limits, *outputs)
+    kernel = kernels.compiled(entry, 0, 0, *args)
+    in_threads(lambda lo, hi: kernel(lo, hi, *args), items)
     return out
 
 
@@ -216,13 +247,11 @@ def simulate_numba(runs: Runs) -> list[Trajectory]:
 
 
 WARM_UP_ORDER = (
-    ("simulate_one", 1, None),
-    ("simulate_batch", 2, False),
+    ("simulate_runs", 1, False),
     ("simulate_lanes", 2, True),
 )
-"""The kernels :func:`warm_up` compiles, in this order: (entry, runs, lanes) of the serial
-kernel (single runs), the parallel batch kernel (adaptive batches) and the lanes kernel
-(fixed-step batches, the slowest to compile)."""
+"""The kernels :func:`warm_up` compiles, in this order: (entry, runs, lanes) of the per-run
+kernel (single runs and adaptive batches) and the lanes kernel (fixed-step batches)."""
 
 
 def warm_up(plant: QuaternionModel, *, ready: Callable[[str], None] | None = None) -> CompiledModel:
@@ -289,7 +318,7 @@ def warming_up(airframe: str) -> Iterator[WarmingUp]:
     the caller goes on with other work (numba holds the interpreter while it compiles, so a
     thread would not overlap it); yields a :class:`WarmingUp`, whose ``wait_for(entry)``
     returns once that kernel is in the kernel cache (a failed warm-up only means that the caller
-    compiles it itself): a caller flies single runs while the batch kernels still compile.
+    compiles it itself): a caller flies runs while the lanes kernel still compiles.
 
     The process is a :func:`~trirotor.processes.python_process`: started without fork, out of
     the terminal's Ctrl-C, killed if the caller leaves first, and gone when the caller dies.

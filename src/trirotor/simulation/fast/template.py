@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from trirotor.simulation.fast.linalg import rcond3, solve3, solve3_entries
 from trirotor.simulation.fast.tableaus import RK4, interpolate
@@ -471,38 +471,10 @@ def finish(
     return count
 
 
-@njit(cache=True, error_model="numpy")
-def simulate_one(
-    x0: np.ndarray,
-    p: np.ndarray,
-    kind: int,
-    cp: np.ndarray,
-    ts: np.ndarray,
-    jumps: np.ndarray,
-    code: int,
-    a: np.ndarray,
-    b: np.ndarray,
-    e: np.ndarray,
-    c: np.ndarray,
-    fsal: bool,
-    settings: np.ndarray,
-    limits: np.ndarray,
-    out_t: np.ndarray,
-    out_x: np.ndarray,
-    out_u: np.ndarray,
-    out_y: np.ndarray,
-    out_r: np.ndarray,
-    stats: np.ndarray,
-) -> tuple:
-    """One run: (status, number of samples); see :func:`integrate` and :func:`finish`."""
-    status = integrate(
-        x0, p, kind, cp, ts, jumps, code, a, b, e, c, fsal, settings, limits, out_t, out_x, stats
-    )
-    return status, finish(kind, cp, out_t, out_x, out_u, out_y, out_r)
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def simulate_batch(
+@njit(cache=True, nogil=True, error_model="numpy")
+def simulate_runs(
+    lo: int,
+    hi: int,
     x0s: np.ndarray,
     ps: np.ndarray,
     kind: int,
@@ -526,12 +498,15 @@ def simulate_batch(
     count: np.ndarray,
     stats: np.ndarray,
 ) -> None:
-    """Runs i = 0..N-1 in parallel (numba prange): x0s[i], ps[i], cps[i], limits[i]."""
-    for i in prange(x0s.shape[0]):
-        status[i], count[i] = simulate_one(
+    """Runs i = lo..hi-1, one after another: x0s[i], ps[i], cps[i], limits[i] (:func:`integrate`,
+    then :func:`finish`). Without the GIL: threads run the chunks of a batch at once
+    (``simulate.run_batch``), and no parallel variant is compiled beside it."""
+    for i in range(lo, hi):
+        status[i] = integrate(
             x0s[i], ps[i], kind, cps[i], ts, jumps, code, a, b, e, c, fsal, settings, limits[i],
-            out_t[i], out_x[i], out_u[i], out_y[i], out_r[i], stats[i],
+            out_t[i], out_x[i], stats[i],
         )  # fmt: skip
+        count[i] = finish(kind, cps[i], out_t[i], out_x[i], out_u[i], out_y[i], out_r[i])
 
 
 # ------------------------------------------------------------------------------------- lanes
@@ -773,8 +748,10 @@ def integrate_lanes(
             _stop_lane(l, lo + l, tprev, code, y, active, status, out_t, out_x)
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def simulate_lanes(
+    lo: int,
+    hi: int,
     x0s: np.ndarray,
     ps: np.ndarray,
     kind: int,
@@ -792,15 +769,15 @@ def simulate_lanes(
     count: np.ndarray,
     stats: np.ndarray,
 ) -> None:
-    """:func:`simulate_batch` for RK4 on the fixed grid: blocks of LANES runs in lockstep
-    (:func:`integrate_lanes`), the blocks in parallel (numba prange), then each run's samples
-    (:func:`finish`)."""
+    """:func:`simulate_runs` for RK4 on the fixed grid: blocks b = lo..hi-1 of LANES runs
+    each in lockstep (:func:`integrate_lanes`), then each run's samples (:func:`finish`). Without
+    the GIL, as :func:`simulate_runs`."""
     N = x0s.shape[0]
     L = LANES  # noqa: F821  (generated)
-    for b in prange((N + L - 1) // L):
-        lo = b * L
+    for b in range(lo, hi):
+        first = b * L
         integrate_lanes(
-            x0s, ps, kind, cps, ts, jumps, settings, limits, lo, out_t, out_x, status, stats
+            x0s, ps, kind, cps, ts, jumps, settings, limits, first, out_t, out_x, status, stats
         )
-        for i in range(lo, min(lo + L, N)):
+        for i in range(first, min(first + L, N)):
             count[i] = finish(kind, cps[i], out_t[i], out_x[i], out_u[i], out_y[i], out_r[i])
