@@ -154,12 +154,15 @@ def test_a_jax_start_runs_on_the_kernel_a_numpy_start_compiled(h2_spiral):
     assert list(kernels.rhs.overloads) == rhs
 
 
-@pytest.mark.slow  # the second process compiles the module unless the run has (~45 s)
-def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_cache):
+@pytest.mark.slow  # the second process compiles the module unless the run has (~40 s)
+def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(
+    kernel_cache, tmp_path, monkeypatch
+):
     """The second process of ``warming_up`` (reproduce starts it with the analyses) leaves
     the per-run and lanes kernels in the run's kernel cache, each reported as soon as it
-    is there, and a caller that leaves first kills it."""
+    is there; once they are cached none is started; and a caller that leaves first kills it."""
     from trirotor.simulation.fast import WARM_UP_ORDER, compile_model, warming_up
+    from trirotor.simulation.fast.kernels import cached_entries
 
     kernels = compile_model(QuaternionModel(preset("paper")))
     assert kernels.path.parent == kernel_cache
@@ -174,9 +177,15 @@ def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(kernel_
             assert cached(entry), entry
         assert compiling.wait(timeout=300) == 0
     assert [e for e, _, _ in WARM_UP_ORDER] == ["simulate_runs", "simulate_lanes"]
+    assert {"simulate_runs", "simulate_lanes", "rhs"} <= cached_entries(kernels.path)
+    with warming_up("paper") as cached_already:
+        assert cached_already.process is None  # nothing to compile: no process
+        cached_already.wait_for("simulate_lanes")  # returns at once
+        assert cached_already.wait() == 0
+    monkeypatch.setenv("TRIROTOR_CACHE_DIR", str(tmp_path))  # an empty cache: a process ...
     with warming_up("paper") as left:
-        pass
-    assert left.process.returncode == -signal.SIGKILL
+        assert left.process is not None
+    assert left.process.returncode == -signal.SIGKILL  # ... killed when its caller left
 
 
 _FIRST_RUN = """

@@ -1,4 +1,4 @@
-"""The report's figures, drawn from :class:`~trirotor.reproduce.evidence_types.Evidence`."""
+"""The report's figures, drawn from the evidence (:mod:`trirotor.reproduce.evidence_types`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,14 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from trirotor.model.airframe import Airframe, preset
-from trirotor.reproduce.evidence_types import BasinEvidence, Evidence, ScenarioRuns
+from trirotor.reproduce.evidence_types import (
+    Analyses,
+    BasinEvidence,
+    FlightEvidence,
+    ScenarioRuns,
+    TheoremEvidence,
+    ZeroDynamicsEvidence,
+)
 from trirotor.trajectory import Trajectory
 from trirotor.viz import plots
 from trirotor.viz.animation import animate
@@ -90,10 +97,16 @@ def draw_scenarios(
     return write_scenario_figures(work / "figures", runs), movie
 
 
-def write_figures(folder: Path, ev: Evidence) -> list[Path]:
+def write_figures(
+    folder: Path,
+    flights: FlightEvidence,
+    zero_dynamics: ZeroDynamicsEvidence,
+    theorems: TheoremEvidence,
+    analyses: Analyses,
+    basins: BasinEvidence,
+) -> list[Path]:
     """The report's other figures (the flights, the zero-dynamics map, the singular values and
     the basin maps) into ``folder``, as PNG and SVG."""
-    flights = ev.flights
     files = _save_runs(
         folder,
         ("relaxed_hover_move", plots.fig4_time_histories, flights.relaxed_hover.move),
@@ -105,14 +118,14 @@ def write_figures(folder: Path, ev: Evidence) -> list[Path]:
         for n, af in ((n, preset(n)) for n in ("paper", "stable", "balanced"))
     }
     files += _save_figure(
-        plots.zero_dynamics_map_figure(ev.zero_dynamics.map, markers), folder, "zero_dynamics_map"
+        plots.zero_dynamics_map_figure(zero_dynamics.map, markers), folder, "zero_dynamics_map"
     )
     files += _save_figure(
         plots.singular_values_figure(
-            ev.theorems.balanced.equilibrium_set, ev.analyses.physical.controllability
+            theorems.balanced.equilibrium_set, analyses.physical.controllability
         ),
         folder,
         "singular_values",
     )
-    files += _save_figure(basin_figure(ev.basins), folder, "basins_h1_h2")
+    files += _save_figure(basin_figure(basins), folder, "basins_h1_h2")
     return files

@@ -111,8 +111,8 @@ STEPS = (
     "scenarios: h1, h2, h3 (output zeroing)",
     "what flies: relaxed hover, stabilized output zeroing",
     "basins: h1 vs h2 over initial attitudes",
-    "rotor failure: paper, quadrotor, hexarotor",
     "figures and movie",
+    "rotor failure: paper, quadrotor, hexarotor",
     "report",
 )
 
@@ -252,8 +252,15 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         )
         flights = steps.run(STEPS[5], lambda: flight_evidence(budget))
         basins = steps.run(STEPS[6], lambda: basin_evidence(budget, data, compiling))
+
+        def draw() -> list[Path]:  # while the failure processes run: no figure needs them
+            others = write_figures(figures, flights, zero, theorems, analyses, basins)
+            scenario_figures, movie = drawing.result()
+            return [*scenario_figures, *others, movie]
+
+        files = steps.run(STEPS[7], draw)
         failure = steps.run(
-            STEPS[7],
+            STEPS[8],
             lambda: failure_tables(
                 budget.failure_set_size, gathered([job.result() for job in failing])
             ),
@@ -270,13 +277,6 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
             flights=flights,
             failure=failure,
         )
-
-        def draw() -> list[Path]:
-            others = write_figures(figures, ev)
-            scenario_figures, movie = drawing.result()
-            return [*scenario_figures, *others, movie]
-
-        files = steps.run(STEPS[8], draw)
 
         def report() -> list[claims.Claim]:
             runs = {

@@ -41,9 +41,11 @@ __all__ = [
     "CompiledModel",
     "LoweredController",
     "cache_dir",
+    "cached_entries",
     "compile_model",
     "kernel_array",
     "kernel_source",
+    "module_path",
 ]
 
 GENERATOR_VERSION = 4
@@ -361,12 +363,33 @@ _EXTRA_LAWS: dict[tuple[str, str], Any] = {}
 """Controllers by (law key, law code), whose structures have modules of their own."""
 
 
+def module_path(
+    n_rotors: int,
+    reaction: Reaction,
+    rotor_drag: RotorDrag,
+    folder: Path | None = None,
+    extra: tuple[str, ...] = (),
+    code: str = "",
+) -> Path:
+    """Where the kernel module of a rotor count and conventions is, or will be, generated: in
+    ``folder`` (default :func:`cache_dir`), named by its key (the generator's inputs)."""
+    key = _key(n_rotors, reaction, rotor_drag, extra, code)
+    folder = cache_dir() if folder is None else folder
+    return folder / f"trirotor_kernels_n{n_rotors}_{reaction}_{rotor_drag}_{key}.py"
+
+
+def cached_entries(path: Path) -> set[str]:
+    """The entry points of the kernel module at ``path`` that have machine code in numba's cache
+    (an index file beside the module), without importing it."""
+    names = (p.name for p in (path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+    return {n[len(path.stem) + 1 :].partition("-")[0] for n in names}
+
+
 @functools.cache
 def _compile(n_rotors: int, reaction: Reaction, rotor_drag: RotorDrag, folder: str,
              extra: tuple[str, ...], code: str) -> CompiledModel:  # fmt: skip
-    key = _key(n_rotors, reaction, rotor_drag, extra, code)
-    name = f"trirotor_kernels_n{n_rotors}_{reaction}_{rotor_drag}_{key}"
-    path = Path(folder) / f"{name}.py"
+    path = module_path(n_rotors, reaction, rotor_drag, Path(folder), extra, code)
+    name = path.stem
     generated = False
     if not path.exists():
         laws = tuple(_EXTRA_LAWS[k, code] for k in extra)

@@ -20,14 +20,17 @@ from typing import Any
 import numba
 import numpy as np
 
+from trirotor.model.airframe import preset
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.faults import FaultedPlant
 from trirotor.processes import python_process
 from trirotor.simulation.fast.kernels import (
     CompiledModel,
     LoweredController,
+    cached_entries,
     compile_model,
     kernel_array,
+    module_path,
 )
 from trirotor.simulation.fast.tableaus import METHODS, RK4
 from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajectory
@@ -291,16 +294,17 @@ def warm_up(plant: QuaternionModel, *, ready: Callable[[str], None] | None = Non
 
 
 class WarmingUp:
-    """The second process of :func:`warming_up`, which reports each kernel as it is cached."""
+    """The second process of :func:`warming_up`, which reports each kernel as it is cached (no
+    process: every kernel was cached already)."""
 
-    def __init__(self, process: subprocess.Popen):
+    def __init__(self, process: subprocess.Popen | None):
         self.process = process
         self._ready: set[str] = set()
 
     def wait_for(self, entry: str) -> None:
         """Return once ``entry`` (a name of :data:`WARM_UP_ORDER`) is in the kernel cache, or the
         process has ended (then the caller compiles what is missing itself)."""
-        while entry not in self._ready:
+        while self.process is not None and entry not in self._ready:
             line = self.process.stdout.readline()
             if not line:
                 self.process.wait()
@@ -309,7 +313,7 @@ class WarmingUp:
 
     def wait(self, timeout: float | None = None) -> int:
         """Return the process's exit status once every kernel is cached (0) or it failed."""
-        return self.process.wait(timeout)
+        return 0 if self.process is None else self.process.wait(timeout)
 
 
 @contextlib.contextmanager
@@ -318,11 +322,18 @@ def warming_up(airframe: str) -> Iterator[WarmingUp]:
     the caller goes on with other work (numba holds the interpreter while it compiles, so a
     thread would not overlap it); yields a :class:`WarmingUp`, whose ``wait_for(entry)``
     returns once that kernel is in the kernel cache (a failed warm-up only means that the caller
-    compiles it itself): a caller flies runs while the lanes kernel still compiles.
+    compiles it itself): a caller flies runs while the lanes kernel still compiles. When every
+    kernel of :data:`WARM_UP_ORDER` is in the cache already, no process is started (it would
+    only load them, about 3 s of CPU).
 
     The process is a :func:`~trirotor.processes.python_process`: started without fork, out of
     the terminal's Ctrl-C, killed if the caller leaves first, and gone when the caller dies.
     """
+    model = QuaternionModel(preset(airframe))
+    path = module_path(model.n_inputs, model.reaction, model.rotor_drag)
+    if {entry for entry, _, _ in WARM_UP_ORDER} <= cached_entries(path):
+        yield WarmingUp(None)
+        return
     script = (
         "from trirotor import QuaternionModel, preset\n"
         "from trirotor.simulation.fast import warm_up\n"
