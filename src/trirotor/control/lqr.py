@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from trirotor.analysis.controllability import Linearization, controllability
@@ -52,5 +51,7 @@ def lqr(
         input_scale = max(float(np.max(np.abs(lin.u0))), 1e-12)
     Q = np.diag(1.0 / lin.state_scale**2) if Q is None else np.asarray(Q, dtype=float)
     R = np.eye(m) / np.asarray(input_scale, dtype=float) ** 2 if R is None else np.asarray(R)
+    import control  # here only: python-control imports scipy.signal and pyplot (about 1 s)
+
     K, _, eigenvalues = control.lqr(lin.A, lin.B, Q, R)
     return LQRDesign(K=np.asarray(K), Q=Q, R=R, closed_loop_eigenvalues=np.asarray(eigenvalues))

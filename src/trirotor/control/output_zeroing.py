@@ -19,7 +19,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import control
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -159,5 +158,7 @@ def output_zeroing(
                 f"got {len(w)}"
             )
         Q = np.diag(np.concatenate([w[:r] for r in degrees]))
+        import control  # here only, as in trirotor.control.lqr
+
         K, _, _ = control.lqr(A, B, Q, input_weight * np.eye(len(degrees)))
     return OutputZeroing(model=model, output=output, K=jnp.asarray(K), degrees=degrees)

@@ -8,10 +8,10 @@ import contextlib
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import xarray as xr
-from distributed import Client, LocalCluster, as_completed
 from tqdm import tqdm
 
 from trirotor.scenarios import ScenarioError, Setup
@@ -20,6 +20,9 @@ from trirotor.sweeps.chunk import run_chunk
 from trirotor.sweeps.fields import SweepError
 from trirotor.sweeps.plan import Plan, make_plan
 from trirotor.sweeps.spec import SweepSpec, load_spec
+
+if TYPE_CHECKING:
+    from distributed import Client
 from trirotor.sweeps.store import SweepStore, open_sweep
 
 __all__ = ["WORKER_ENV", "sweep"]
@@ -42,7 +45,7 @@ def _warm_up(plan: Plan) -> Setup:
         raise SweepError(f"scenario: {exc}") from None
     data = plan.scenario.data
     span = (0.0, min(float(data["duration"]), 0.01))
-    simulate_ensemble(  # two runs: the batch kernel, not the single-run one
+    simulate_ensemble(  # two runs: the batch kernel (lanes at a fixed RK4 step)
         [setup.model] * 2, [setup.controller] * 2, np.stack([setup.x0] * 2), span, saveat=2,
         backend="numba", **dict(data.get("solver", {})),
     )  # fmt: skip
@@ -51,6 +54,8 @@ def _warm_up(plan: Plan) -> Setup:
 
 @contextlib.contextmanager
 def _client(scheduler: str | None, workers: int | None) -> Iterator[Client]:
+    from distributed import Client, LocalCluster  # a sweep in process needs no Dask (0.4 s)
+
     if scheduler is not None:
         with Client(scheduler) as client:
             yield client
@@ -79,6 +84,8 @@ def _on_dask(
     workers: int | None,
 ) -> Iterator[tuple[str, Results]]:  # fmt: skip
     """The chunks as Dask tasks: (the dashboard's address, each finished chunk's metrics)."""
+    from distributed import as_completed
+
     with _client(scheduler, workers) as client:
         prefix = f"trirotor-sweep-{plan.token}"
         plan_future = client.submit(_identity, plan, key=f"{prefix}-plan")
