@@ -162,7 +162,7 @@ def test_warming_up_compiles_in_a_second_process_and_is_killed_when_left(
     the per-run and lanes kernels in the run's kernel cache, each reported as soon as it
     is there; once they are cached none is started; and a caller that leaves first kills it."""
     from trirotor.simulation.fast import WARM_UP_ORDER, compile_model, warming_up
-    from trirotor.simulation.fast.kernels import cached_entries
+    from trirotor.simulation.fast.kernel_cache import cached_entries
 
     kernels = compile_model(QuaternionModel(preset("paper")))
     assert kernels.path.parent == kernel_cache

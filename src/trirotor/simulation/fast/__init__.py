@@ -14,10 +14,10 @@ See docs/fast.md for the design and measured figures.
 """
 
 from trirotor.model.parameters import parameter_names, parameter_vector
+from trirotor.simulation.fast.kernel_cache import cache_dir
 from trirotor.simulation.fast.kernels import (
     CompiledModel,
     LoweredController,
-    cache_dir,
     compile_model,
 )
 from trirotor.simulation.fast.simulate import (

@@ -14,10 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import hashlib
-import importlib.metadata
 import importlib.util
-import json
 import os
 import sys
 from dataclasses import dataclass
@@ -25,67 +22,25 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-import numba
 import numpy as np
 import sympy as sp
 from filelock import FileLock
 
-from trirotor.files import user_cache_dir, write_text_once
+from trirotor.files import write_text_once
 from trirotor.model import parameters
 from trirotor.model.airframe import Airframe
 from trirotor.model.conventions import Conventions
 from trirotor.model.dynamics import Reaction, RotorcraftModel, RotorDrag
+from trirotor.simulation.fast.kernel_cache import cache_dir, module_path, read_source
 from trirotor.simulation.fast.references import REFERENCE_SIZE
 
 __all__ = [
     "CompiledModel",
     "LoweredController",
-    "cache_dir",
-    "cached_entries",
     "compile_model",
     "kernel_array",
     "kernel_source",
-    "module_path",
 ]
-
-GENERATOR_VERSION = 4
-_HERE = Path(__file__).parent
-# What generates a kernel module, names and imports it (numba's cache records the module's name)
-# or is compiled into it: a change to any of them is a new key.
-_MODEL = _HERE.parents[1] / "model"
-_SOURCES = ("codegen", "kernels", "linalg", "lowering", "references", "tableaus", "template")
-_MODEL_SOURCES = ("algebra", "newton_euler", "parameters", "rotation")
-_CONTROL = _HERE.parents[1] / "control"
-_CONTROL_SOURCES = ("base", "output_zeroing", "outputs", "references", "relaxed_hover")
-
-
-def cache_dir() -> Path:
-    """The kernel cache: ``$TRIROTOR_CACHE_DIR`` if set, else ``~/.cache/trirotor/kernels``."""
-    env = os.environ.get("TRIROTOR_CACHE_DIR")
-    return Path(env) if env else user_cache_dir() / "kernels"
-
-
-def _read(name: str, folder: Path = _HERE) -> str:
-    return (folder / f"{name}.py").read_text(encoding="utf-8")
-
-
-def _key(n_rotors: int, reaction: str, rotor_drag: str, extra: tuple[str, ...], code: str) -> str:
-    inputs = {
-        "generator": GENERATOR_VERSION,
-        "n_rotors": n_rotors,
-        "reaction": reaction,
-        "rotor_drag": rotor_drag,
-        "numba": numba.__version__,
-        "numpy": np.__version__,
-        "sympy": importlib.metadata.version("sympy"),  # not imported: a cached module needs none
-        "sources": {name: _read(name) for name in _SOURCES}
-        | {name: _read(name, _MODEL) for name in _MODEL_SOURCES}
-        | {f"control.{name}": _read(name, _CONTROL) for name in _CONTROL_SOURCES},
-        "extra_laws": list(extra),
-        "extra_law_code": code,
-    }
-    text = json.dumps(inputs, sort_keys=True)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
 
 
 def kernel_source(
@@ -193,7 +148,7 @@ def kernel_source(
         + "\n\n"
     )
     source = "\n\n".join(
-        [_read("template") + header + derived, rhs.source, rhs.lanes, terms.source,
+        [read_source("template") + header + derived, rhs.source, rhs.lanes, terms.source,
          reference_source(), *sources, dispatcher("", 1), dispatcher("_lanes", LANES)]
     )  # fmt: skip
     return source, flops
@@ -361,28 +316,6 @@ def _import(path: Path, name: str) -> ModuleType:
 
 _EXTRA_LAWS: dict[tuple[str, str], Any] = {}
 """Controllers by (law key, law code), whose structures have modules of their own."""
-
-
-def module_path(
-    n_rotors: int,
-    reaction: Reaction,
-    rotor_drag: RotorDrag,
-    folder: Path | None = None,
-    extra: tuple[str, ...] = (),
-    code: str = "",
-) -> Path:
-    """Where the kernel module of a rotor count and conventions is, or will be, generated: in
-    ``folder`` (default :func:`cache_dir`), named by its key (the generator's inputs)."""
-    key = _key(n_rotors, reaction, rotor_drag, extra, code)
-    folder = cache_dir() if folder is None else folder
-    return folder / f"trirotor_kernels_n{n_rotors}_{reaction}_{rotor_drag}_{key}.py"
-
-
-def cached_entries(path: Path) -> set[str]:
-    """The entry points of the kernel module at ``path`` that have machine code in numba's cache
-    (an index file beside the module), without importing it."""
-    names = (p.name for p in (path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
-    return {n[len(path.stem) + 1 :].partition("-")[0] for n in names}
 
 
 @functools.cache

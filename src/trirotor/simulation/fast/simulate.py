@@ -24,13 +24,12 @@ from trirotor.model.airframe import preset
 from trirotor.model.dynamics import QuaternionModel
 from trirotor.model.faults import FaultedPlant
 from trirotor.processes import python_process
+from trirotor.simulation.fast.kernel_cache import cached_entries, module_path
 from trirotor.simulation.fast.kernels import (
     CompiledModel,
     LoweredController,
-    cached_entries,
     compile_model,
     kernel_array,
-    module_path,
 )
 from trirotor.simulation.fast.tableaus import METHODS, RK4
 from trirotor.simulation.runs import STATUSES, Runs, SimulationOptions, trajectory
