@@ -129,7 +129,7 @@ def run_batch(
     jumps: the closed loop's jump times in (t0, t1] (:mod:`trirotor.simulation.steps`).
 
     lanes: integrate the runs in lockstep, LANES at a time (``simulate_lanes``), or one by one
-    (``simulate_batch``); default: in lockstep where it applies, RK4 at a fixed step, more
+    (``simulate_runs``); default: in lockstep where it applies, RK4 at a fixed step, more
     than one run and no plant faults (the same results either way).
     """
     method, settings = _settings(opts, t0, t1)
