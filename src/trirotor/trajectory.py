@@ -6,16 +6,18 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-import xarray as xr
 
 from trirotor.errors import InputError
 from trirotor.files import temporary_file
 from trirotor.model.rotation import euler_from_quaternion
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["Trajectory", "TrajectoryFileError", "state_names"]
 
@@ -127,6 +129,8 @@ class Trajectory:
     # ------------------------------------------------------------------ xarray / NetCDF
     def to_xarray(self) -> xr.Dataset:
         """Dataset with dimensions time, state, rotor, output, axis and units in attributes."""
+        import xarray as xr  # here and in load only: 0.4 s of import for whoever writes no file
+
         names = state_names(self.n_rotors)
         units = [STATE_UNITS.get(n, "rad/s") for n in names]
         ds = xr.Dataset(
@@ -195,6 +199,8 @@ class Trajectory:
         if not path.is_file():
             what = "is a folder" if path.is_dir() else "does not exist"
             raise TrajectoryFileError(f"trajectory: {path} {what}; expected a NetCDF file")
+        import xarray as xr
+
         try:
             ds = xr.open_dataset(path, engine="h5netcdf")
         except (OSError, ValueError, TypeError) as exc:

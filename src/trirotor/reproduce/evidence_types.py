@@ -10,15 +10,18 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from trirotor.analysis.failure import FailureAnalysis
 from trirotor.analysis.report import AnalysisReport
 from trirotor.analysis.stabilizability import StabilizabilityVerdict
 from trirotor.analysis.zero_dynamics import ZeroDynamics, ZeroDynamicsMap
 from trirotor.trajectory import Trajectory
+
+if TYPE_CHECKING:  # a basin map's grid; the failure processes import these types without it
+    import xarray as xr
 
 __all__ = [
     "Analyses",
