@@ -16,7 +16,7 @@ import numpy as np
 from trirotor.files import user_cache_dir
 from trirotor.model.dynamics import Reaction, RotorDrag
 
-__all__ = ["GENERATOR_VERSION", "cache_dir", "cached_entries", "module_path", "read_source"]
+__all__ = ["cache_dir", "cached_entries", "module_path", "read_source"]
 
 GENERATOR_VERSION = 4
 _HERE = Path(__file__).parent
