@@ -131,9 +131,11 @@ def test_batch_equals_single_runs(stable):
 
 @pytest.mark.slow
 def test_other_steps_tolerances_and_limits_reuse_the_compiled_solve(paper):
-    """dt, rtol, atol and the event limits are numbers of the compiled solve, not its structure:
-    runs with other values compile nothing, and each value is the one in force (RK4's error falls
-    as dt^4, the adaptive one with rtol, a lower body-rate limit fires its event)."""
+    """dt, rtol, atol and the event limits are numbers of the compiled solve, not its structure,
+    and a single run saves into 256 slots or more: runs with other values or up to 256 save
+    times compile nothing, and each value is the one in force (RK4's error falls as dt^4, the
+    adaptive one with rtol, a lower body-rate limit fires its event, 21 save times are every
+    other one of 41)."""
     _, model, x0 = paper
     span = (0.0, 0.2)
 
@@ -154,6 +156,7 @@ def test_other_steps_tolerances_and_limits_reuse_the_compiled_solve(paper):
         rk4 = [final(solver="rk4", dt=dt) for dt in (1e-2, 5e-3)]
         tsit5 = [final(rtol=rtol, atol=1e-3 * rtol) for rtol in (1e-4, 1e-8)]
         stopped = final(rtol=1e-4, max_body_rate=1e-3)
+        saved = [simulate(model, None, x0, span, saveat=n, solver="rk4", dt=1e-2) for n in (21, 41)]
     finally:
         jax.monitoring.unregister_event_duration_listener(listen)
     assert compiles == []
@@ -164,6 +167,9 @@ def test_other_steps_tolerances_and_limits_reuse_the_compiled_solve(paper):
     assert 8.0 < error(rk4[0]) / error(rk4[1]) < 32.0  # 2^4 = 16
     assert error(tsit5[1]) < 1e-2 * error(tsit5[0])
     assert stopped.status == "divergence" and stopped.t[-1] == 0.0
+    assert [len(run.t) for run in saved] == [21, 41] and saved[0].t[-1] == span[1]
+    np.testing.assert_allclose(saved[0].t, saved[1].t[::2], rtol=1e-15)
+    np.testing.assert_allclose(saved[0].x, saved[1].x[::2], rtol=1e-13, atol=1e-13)
 
 
 @pytest.mark.slow

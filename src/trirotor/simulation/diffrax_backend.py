@@ -43,6 +43,10 @@ class _RK4(diffrax.AbstractERK):
         return 4
 
 
+SINGLE_RUN_SLOTS = 256
+"""A single run saves into at least this many slots (:func:`_save_slots`): runs of one structure
+that save at up to 256 times, 31 or 201 alike, share one compiled solve."""
+
 NUMBERS = ("dt", "rtol", "atol", "alpha_rcond", "max_position", "max_body_rate")
 """The options that are numbers of the compiled solve, not its structure: a run with another
 step, tolerance or event limit reuses the compiled program (dt 0 stands for adaptive steps)."""
@@ -155,9 +159,26 @@ def _solve_ensemble(dynamic: _Run, static: _Run, x0s, t0, t1, ts, steps):
     return jax.vmap(one)(dynamic, x0s)
 
 
+def _save_slots(n: int, *, single: bool) -> int:
+    """The number of save slots of a solve saving at ``n`` times: a power of two, at least
+    :data:`SINGLE_RUN_SLOTS` for a single run (a batch pads at most twofold, its memory)."""
+    slots = 1 << max(n - 1, 0).bit_length()
+    return max(slots, SINGLE_RUN_SLOTS) if single else slots
+
+
+def _padded(ts: np.ndarray, slots: int) -> jax.Array:
+    """``ts`` with its last time repeated up to ``slots`` times (diffrax saves at
+    non-decreasing times; :func:`_trajectories` drops the copies)."""
+    return jnp.asarray(np.concatenate([ts, np.full(slots - len(ts), ts[-1])]))
+
+
 def _trajectories(results, runs: Runs) -> list[Trajectory]:
+    """The runs' Trajectories from the solve's results (run, slot, ...): the save slots of
+    ``runs.ts`` and the final state (``SaveAt(t1=True)``), the padding dropped."""
     out = []
+    keep = np.r_[0 : len(runs.ts), -1]
     results = [np.asarray(r) for r in results]
+    results = [r[:, keep] for r in results[:6]] + results[6:]
     for i, (times, ys, u, h, r, valid, mask, max_steps) in enumerate(zip(*results, strict=True)):
         n = int(valid.sum())
         fired = [name for name, m in zip(EVENTS, mask, strict=True) if m]
@@ -240,8 +261,9 @@ def simulate_jax(runs: Runs, *, batch: bool) -> list[Trajectory]:
     and controller (``batch``: one vmapped solve), or an ensemble over parameters (one vmapped
     solve over the runs' array leaves)."""
     trees = solve_trees(runs)
+    slots = _save_slots(len(runs.ts), single=not batch and len(trees) == 1)
     args = (
-        jnp.asarray(runs.t0), jnp.asarray(runs.t1), jnp.asarray(runs.ts),
+        jnp.asarray(runs.t0), jnp.asarray(runs.t1), _padded(runs.ts, slots),
         _steps(runs.options, runs.jumps, runs.t0, runs.t1),
     )  # fmt: skip
     x0s = jnp.asarray(runs.x0s)
