@@ -8,7 +8,13 @@ Monte Carlo draws t_f uniform in [1, 2] s, the delay uniform in [0, 100] ms and 
 attitude perturbation of up to 5 deg about a uniformly random axis (seeded), and prints the
 recovered fraction and the worst hold error.
 
-Run: ``python examples/rotor_failure_recovery.py [--runs 100] [--failed 1] [--seed 0]``
+The runs fly on the numba kernels (``--backend numba``, the default): the supervised law's kernel
+module is compiled on a machine's first run (about 45 s) and loaded from its cache after, when
+the 100 runs take about 3 s; ``--backend jax`` flies them as one vmapped diffrax solve (about
+15 s in every process, compile included).
+
+Run: ``python examples/rotor_failure_recovery.py [--runs 100] [--failed 1] [--seed 0]
+[--backend numba|jax]``
 """
 
 from __future__ import annotations
@@ -68,8 +74,10 @@ def fly(
     cases: list[Case],
     *,
     samples_per_second: int = 20,
+    backend: str = "numba",
 ) -> tuple[list[Outcome], list[tr.Trajectory]]:
-    """Every case as one batch (JAX), from the nominal hover tilted to the case's attitude."""
+    """Every case in one ensemble call on ``backend``, from the nominal hover tilted to the
+    case's attitude."""
     failed = list(recovery.analysis.failed)
     laws = [
         Faulted(
@@ -93,6 +101,7 @@ def fly(
         (0.0, t_end),
         saveat=round(t_end * samples_per_second) + 1,
         rotor_margin=1e-12,
+        backend=backend,
     )
     working = [i for i in range(model.n_inputs) if i + 1 not in recovery.stopped]
     return [_outcome(model, run, c, working) for run, c in zip(runs, cases, strict=True)], runs
@@ -125,10 +134,13 @@ def main(argv: list[str] | None = None) -> list[Outcome]:
     parser.add_argument("--runs", type=int, default=100)
     parser.add_argument("--failed", default="1", help="rotors stopped, 1-based, e.g. 1 or 1,3")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--backend", choices=("numba", "jax"), default="numba")
     args = parser.parse_args(argv)
     failed = [int(i) for i in args.failed.split(",")]
     model, nominal, recovery = designs(failed)
-    outcomes, _ = fly(model, nominal, recovery, draw_cases(args.runs, args.seed))
+    outcomes, _ = fly(
+        model, nominal, recovery, draw_cases(args.runs, args.seed), backend=args.backend
+    )
     ok = sum(o.recovered for o in outcomes)
     worst = max(o.hold_error for o in outcomes)
     print(

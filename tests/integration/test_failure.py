@@ -433,7 +433,8 @@ def test_hexarotor_recovers_without_spin(example, hex_one):
     expected[0], expected[3] = J_p / 0.02, J_p / 0.02  # h_4 h_1 = -1
     np.testing.assert_allclose(np.asarray(c.brake)[3], expected, rtol=1e-12)
     case = example.Case(t_f=1.0, delay=0.05, attitude=np.array([1.0, 0.0, 0.0, 0.0]))
-    (outcome,), (run,) = example.fly(q, relaxed_hover(q), rec, [case])
+    # on JAX: no other test compiles the hexarotor supervisor's kernel module
+    (outcome,), (run,) = example.fly(q, relaxed_hover(q), rec, [case], backend="jax")
     assert outcome.recovered, outcome
     assert outcome.hold_error < 0.5 and outcome.least_thrust >= 0
     t, x, u = np.asarray(run.t), np.asarray(run.x), np.asarray(run.u)
