@@ -24,6 +24,9 @@ from trirotor.simulation.steps import closed_loop_jumps, fixed_step_count, fixed
 
 N = 20
 
+# The tests that run the lanes entry are slow: its compile (about 20 s, the other worker waiting on
+# its lock) is needed by nothing else in the developer's loop (the sweeps on it are slow tests).
+
 
 def _both(plant, controller, x0s, span, opts, limits=None, ps=None, cps=None, saveat=7):
     """(lanes, per-run batch) raw outputs of the same runs."""
@@ -54,6 +57,7 @@ def h2_spiral():
     return load_scenario("h2-spiral").build()
 
 
+@pytest.mark.slow  # compiles the lanes entry
 def test_lanes_equal_batch_with_runs_that_stop(h2_spiral, rng):
     """Output zeroing (the decoupled law, alpha watched): one run stops at t0 on the rotor
     floor, one at t0 as non-finite, one at t0 on alpha's rank (an rcond limit near 1), one part
@@ -85,6 +89,7 @@ def test_lanes_equal_batch_with_runs_that_stop(h2_spiral, rng):
     assert lanes["count"][5] < lanes["count"][0]  # not saved after its stop
 
 
+@pytest.mark.slow  # compiles the lanes entry
 def test_lanes_equal_batch_open_loop_per_run_airframes(rng):
     """Zero torque, a partial block only, each run with its own airframe (mass, inertia)."""
     base = preset("paper")
@@ -105,6 +110,7 @@ def test_lanes_equal_batch_open_loop_per_run_airframes(rng):
     assert (lanes["status"] == 0).all()
 
 
+@pytest.mark.slow  # compiles the lanes entry
 def test_lanes_equal_batch_across_a_switch_and_at_max_steps(rng):
     """Relaxed hover (u = w, not decoupled) across a reference switch between grid points
     (the grid's steps onto it), then the same runs stopped by max_steps."""
