@@ -137,3 +137,9 @@ def user_module(path: Path, source: str) -> Iterator[ModuleType]:
         yield module
     finally:
         del sys.modules[path.stem]
+
+
+SUPERVISOR_KERNELS = "quadrotor-supervisor-kernels"
+"""The xdist group of the tests that fly the quadrotor's supervised law on numba (one kernel
+module, compiled by the first of them): in one worker, so that the other does not wait idle on
+the module's lock (~40 s) but goes on with other tests."""

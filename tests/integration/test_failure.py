@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from tests.helpers import SUPERVISOR_KERNELS
 from trirotor import EulerModel, QuaternionModel, preset
 from trirotor.analysis.failure import FailureError, analyze_failure
 from trirotor.cli import app
@@ -298,6 +299,7 @@ def flights(example, quad, quad_one, hover_lqr, recovery_one):
 
 
 @pytest.mark.slow  # the recovery design (recovery_one, ~15 s)
+@pytest.mark.xdist_group(SUPERVISOR_KERNELS)
 @pytest.mark.parametrize("failed", [(1,), (1, 3)])
 def test_recovery_from_the_nominal_hover(quad, flights, failed):
     """Issue 15's acceptance run: hovering, rotors ``failed`` stop at t_f = 1 s and the supervisor
@@ -363,6 +365,7 @@ def test_recovery_then_moves_to_a_new_position(quad, hover_lqr, recovery_one):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group(SUPERVISOR_KERNELS)
 @pytest.mark.parametrize("failed", [(1,), (1, 3)])
 def test_recovery_monte_carlo(quad, flights, failed):
     """Issue 15's Monte Carlo, as the example runs it (seed 0): 100 runs, t_f in [1, 2] s, delay

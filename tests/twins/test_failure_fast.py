@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from tests.helpers import SUPERVISOR_KERNELS
 from trirotor import QuaternionModel, preset
 from trirotor.control.faults import Faulted, Supervisor, stopped_motors
 from trirotor.control.recovery import recovery_hover
@@ -14,7 +15,8 @@ from trirotor.control.relaxed_hover import relaxed_hover
 from trirotor.simulation import simulate
 
 
-@pytest.mark.slow  # compiles a kernel module for the new law structure (~70 s here)
+@pytest.mark.slow  # compiles a kernel module for the new law structure (~40 s here)
+@pytest.mark.xdist_group(SUPERVISOR_KERNELS)
 def test_faulted_supervisor_numba_equals_jax(kernel_cache):
     """The recovery's default 8 x 4 table, as the examples fly it. At rtol 1e-12: at the default
     1e-8 both backends are some 4e-6 (of each state's range) from the tight solution after the
