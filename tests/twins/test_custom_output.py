@@ -21,6 +21,10 @@ from trirotor.simulation.fast import compile_model
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "custom_output.py"
 
+# One worker runs the module (xdist_group): its first test compiles the example law's kernel
+# module, and a test in the other worker would wait on the module's lock meanwhile.
+pytestmark = pytest.mark.xdist_group("custom-output-kernels")
+
 
 @pytest.fixture(scope="module")
 def example():

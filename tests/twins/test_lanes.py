@@ -24,8 +24,10 @@ from trirotor.simulation.steps import closed_loop_jumps, fixed_step_count, fixed
 
 N = 20
 
-# The tests that run the lanes entry are slow: its compile (about 20 s, the other worker waiting on
-# its lock) is needed by nothing else in the developer's loop (the sweeps on it are slow tests).
+# The tests that run the lanes entry are slow: its compile (about 20 s) is needed by nothing else in
+# the developer's loop (the sweeps on it are slow tests). One worker runs them (xdist_group), so
+# that the other does not wait on the entry's lock while the first compiles it.
+pytestmark = pytest.mark.xdist_group("lanes")
 
 
 def _both(plant, controller, x0s, span, opts, limits=None, ps=None, cps=None, saveat=7):
