@@ -55,8 +55,11 @@ def test_f_and_g_are_exact(name, reaction, rotor_drag, rng):
     ],
 )
 def test_autodiff_derivatives_match_finite_differences(ref):
-    d1 = jax.jacfwd(ref)
-    d3 = jax.jacfwd(jax.jacfwd(d1))
+    # compiled: eagerly, each primitive of the nested jvps would be dispatched (and compiled)
+    # one at a time
+    d1 = jax.jit(jax.jacfwd(ref))
+    d3 = jax.jit(jax.jacfwd(jax.jacfwd(jax.jacfwd(ref))))
+    ref = jax.jit(lambda t, ref=ref: ref(t))
     for t in (3.0, 51.3, 57.0):
         h = 1e-3
         fd3 = (ref(t + 2 * h) - 2 * ref(t + h) + 2 * ref(t - h) - ref(t - 2 * h)) / (2 * h**3)

@@ -58,7 +58,9 @@ def test_output_error_follows_the_designed_linear_dynamics(kind, stable):
         backend="numba",
     )  # fmt: skip
     assert traj.status == "completed"
-    sigma = np.asarray(jax.vmap(ctrl.sigma)(jnp.asarray(traj.t), jnp.asarray(traj.x)))
+    # One compiled call: an eager vmap would dispatch (and compile) each primitive of the nested
+    # jvps one at a time, about 10 s against 1.5 s.
+    sigma = np.asarray(jax.jit(jax.vmap(ctrl.sigma))(jnp.asarray(traj.t), jnp.asarray(traj.x)))
     Acl = ctrl.closed_loop_matrix
     predicted = np.stack([scipy.linalg.expm(Acl * t) @ sigma[0] for t in traj.t])
     assert np.abs(sigma[0]).max() > 0.1
