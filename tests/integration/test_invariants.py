@@ -101,13 +101,14 @@ def test_pointwise_energy_rate(reaction, rng):
     model = QuaternionModel(af, reaction=reaction)
     A, P = af.axes.T, af.positions
     energy = lambda x: model.kinetic_energy(x) + model.potential_energy(x)  # noqa: E731
+    energy_rate = jax.jit(lambda x, tau: jax.jvp(energy, (x,), (model.F(x, tau),))[1])
     for _ in range(10):
         xe = jnp.asarray(
             np.concatenate([rng.normal(size=9), rng.normal(size=3), rng.uniform(300, 700, 6)])
         )
         x = quaternion_state_from_euler_state(xe)
         tau = jnp.asarray(rng.normal(size=6) * 0.05)
-        rate = jax.jvp(energy, (x,), (model.F(x, tau),))[1]
+        rate = energy_rate(x, tau)
         _, xi_dot, R, omega, Omega = model._unpack(x)
         F = model.thrusts(Omega)
         s = model.spin_rates(omega, Omega)

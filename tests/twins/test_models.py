@@ -144,7 +144,6 @@ def test_euler_and_quaternion_trajectories_agree():
     assert np.abs(xq[:, 10:13]).max() > 5.0  # the body really turned
 
 
-@pytest.mark.slow  # sympy differentiates the Euler model with explicit time (~9 s)
 def test_lie_derivatives_match_sympy_with_explicit_time():
     """A forced pendulum with a time-varying output: every derivative exactly as sympy says."""
     x1, x2, t = sp.symbols("x1 x2 t")
@@ -165,7 +164,9 @@ def test_lie_derivatives_match_sympy_with_explicit_time():
     def h(tt, x):
         return jnp.array([x[0] ** 2 - jnp.sin(2 * tt) * x[0]])
 
-    hs = lie_derivatives(h, f, 3)
+    # each compiled once (eagerly, the nested jvps dispatch primitive by primitive)
+    hs = [jax.jit(hk) for hk in lie_derivatives(h, f, 3)]
+    Lgs = [jax.jit(input_lie_derivative(hk, g)) for hk in lie_derivatives(h, f, 3)]
     rng = np.random.default_rng(1)
     for _ in range(10):
         xv, tv = rng.normal(size=2), rng.uniform(0, 3)
@@ -177,7 +178,7 @@ def test_lie_derivatives_match_sympy_with_explicit_time():
                 rtol=1e-12,
                 atol=1e-12,
             )
-            got = float(input_lie_derivative(hs[k], g)(tv, jnp.asarray(xv))[0, 0])
+            got = float(Lgs[k](tv, jnp.asarray(xv))[0, 0])
             np.testing.assert_allclose(got, float(Lg[k].subs(point)), rtol=1e-12, atol=1e-12)
     assert relative_degree(h, f, g, 0.7, jnp.array([0.4, 0.1])) == (2,)
 

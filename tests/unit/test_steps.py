@@ -36,7 +36,7 @@ def test_grid_steps_onto_each_jump_from_the_left():
 
 
 def _third_derivative(ref):
-    return jax.jacfwd(jax.jacfwd(jax.jacfwd(ref)))
+    return jax.jit(jax.jacfwd(jax.jacfwd(jax.jacfwd(ref))))  # one compile, not eager jvps
 
 
 def test_jump_times_are_where_r_or_its_first_three_derivatives_jump():
