@@ -165,8 +165,9 @@ def test_lie_derivatives_match_sympy_with_explicit_time():
         return jnp.array([x[0] ** 2 - jnp.sin(2 * tt) * x[0]])
 
     # each compiled once (eagerly, the nested jvps dispatch primitive by primitive)
-    hs = [jax.jit(hk) for hk in lie_derivatives(h, f, 3)]
-    Lgs = [jax.jit(input_lie_derivative(hk, g)) for hk in lie_derivatives(h, f, 3)]
+    derivatives = lie_derivatives(h, f, 3)
+    hs = [jax.jit(hk) for hk in derivatives]
+    Lgs = [jax.jit(input_lie_derivative(hk, g)) for hk in derivatives]
     rng = np.random.default_rng(1)
     for _ in range(10):
         xv, tv = rng.normal(size=2), rng.uniform(0, 3)

@@ -172,13 +172,18 @@ def _padded(ts: np.ndarray, slots: int) -> jax.Array:
     return jnp.asarray(np.concatenate([ts, np.full(slots - len(ts), ts[-1])]))
 
 
+_PER_SLOT = 6
+"""The first results of :meth:`_Run.solve` that have a save-slot axis (times, ys, u, y, r,
+valid); the event mask and the step-limit flag do not."""
+
+
 def _trajectories(results, runs: Runs) -> list[Trajectory]:
     """The runs' Trajectories from the solve's results (run, slot, ...): the save slots of
     ``runs.ts`` and the final state (``SaveAt(t1=True)``), the padding dropped."""
     out = []
     keep = np.r_[0 : len(runs.ts), -1]
     results = [np.asarray(r) for r in results]
-    results = [r[:, keep] for r in results[:6]] + results[6:]
+    results = [r[:, keep] for r in results[:_PER_SLOT]] + results[_PER_SLOT:]
     for i, (times, ys, u, h, r, valid, mask, max_steps) in enumerate(zip(*results, strict=True)):
         n = int(valid.sum())
         fired = [name for name, m in zip(EVENTS, mask, strict=True) if m]
