@@ -13,6 +13,7 @@ seeds; whether a solution exists is decided by the residual, which is always rep
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -48,6 +49,9 @@ Array = jax.Array
 
 RESIDUAL_TOL = 1e-9
 """Scaled residual below which a solution counts as an (relative) equilibrium."""
+
+REMEMBERED = 256
+"""Evaluations a search keeps (:class:`SearchEquations`): more than a screen's."""
 
 
 def vertical_in_body(phi: Array | float, theta: Array | float, xp: Any = jnp) -> jax.Array:
@@ -177,13 +181,15 @@ class SearchEquations:
     """A search's equations as numpy functions of its unknowns z, from ``evaluate_full``, a
     function of the full unknowns (spin slot z[2] included) giving (residual, Jacobian, ...).
     At rest the search has no spin unknown: 0 is inserted at z[2] and the Jacobian's column 2
-    dropped. The last evaluation is kept, as the solvers ask for the residual and the Jacobian
-    at one point in two calls; residual and Jacobian are copies (a solver may write into them).
+    dropped. The last :data:`REMEMBERED` evaluations are kept: the solvers ask for the residual
+    and the Jacobian at one point in two calls, and a search from a seed repeats its screen's
+    points (the same solver from the same start, bit for bit) before going beyond them. Residual
+    and Jacobian are copies (a solver may write into them).
     """
 
     def __init__(self, evaluate_full: Callable[[np.ndarray], tuple[Any, ...]], spinning: bool):
         self.evaluate_full, self.spinning = evaluate_full, spinning
-        self._last: tuple[bytes, tuple[np.ndarray, ...]] | None = None
+        self._kept: OrderedDict[bytes, tuple[np.ndarray, ...]] = OrderedDict()
 
     def full(self, z: np.ndarray) -> np.ndarray:
         """The full unknowns (spin 0 inserted at rest)."""
@@ -192,11 +198,16 @@ class SearchEquations:
     def evaluate(self, z: np.ndarray) -> tuple[np.ndarray, ...]:
         """(residual, Jacobian in the search's unknowns, ...) at z."""
         key = np.asarray(z, dtype=float).tobytes()
-        if self._last is None or self._last[0] != key:
+        kept = self._kept.get(key)
+        if kept is None:
             r, J, *rest = (np.asarray(v) for v in self.evaluate_full(self.full(z)))
             J = J if self.spinning else np.delete(J, 2, axis=1)
-            self._last = (key, (r, J, *rest))
-        return self._last[1]
+            kept = self._kept[key] = (r, J, *rest)
+            if len(self._kept) > REMEMBERED:
+                self._kept.popitem(last=False)
+        else:
+            self._kept.move_to_end(key)
+        return kept
 
     def residual(self, z: np.ndarray) -> np.ndarray:
         return self.evaluate(z)[0].copy()
