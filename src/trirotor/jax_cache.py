@@ -82,8 +82,11 @@ def cache_settings() -> dict[str, object]:
 
 
 def call_with_cache_settings(settings: dict[str, object], function: Callable[..., T], *args) -> T:
-    """``function(*args)`` under the settings that :func:`cache_settings` read in another
-    process (a second process's part of that process's work)."""
+    """``function(*args)`` under ``settings``, JAX configuration names and values: those that
+    :func:`cache_settings` read in another process (a second process's part of that process's
+    work), and any others the second process needs. They are set before ``function`` runs; a
+    setting that JAX reads when its backend starts (``jax_cpu_enable_async_dispatch``) holds
+    because importing trirotor starts none."""
     import jax
 
     for name, value in settings.items():

@@ -50,3 +50,23 @@ def test_the_command_turns_it_on(tmp_path, monkeypatch):
         assert jax.config.jax_compilation_cache_dir == str(tmp_path)
     finally:
         jax.config.update("jax_compilation_cache_dir", before)
+
+
+IMPORT_EVERYTHING = (
+    "import pkgutil, importlib, trirotor\n"
+    "for m in pkgutil.walk_packages(trirotor.__path__, 'trirotor.'):\n"
+    "    if m.name != 'trirotor.__main__':\n"
+    "        importlib.import_module(m.name)\n"
+    "from jax._src import xla_bridge\n"
+    "print(xla_bridge.backends_are_initialized())\n"
+)
+
+
+def test_importing_trirotor_starts_no_jax_backend():
+    """Every module imported, JAX's backend is still to start, so that a process can configure
+    it after the imports: the rotor-failure processes turn off asynchronous CPU dispatch
+    (``FAILURE_PROCESS_SETTINGS``), which JAX reads when its backend starts."""
+    run = subprocess.run(
+        [sys.executable, "-c", IMPORT_EVERYTHING], capture_output=True, text=True, check=True
+    )
+    assert run.stdout.strip() == "False", run.stdout

@@ -53,3 +53,21 @@ def test_residual_and_jacobian_are_copies():
     eq.jacobian(z)[:] = np.nan
     np.testing.assert_array_equal(eq.residual(z), [0.0, 3.0])
     np.testing.assert_array_equal(eq.jacobian(z), np.diag([2.0, 4.0]))
+
+
+def test_what_is_kept_is_a_copy_of_the_evaluation_s_buffers():
+    """The kept arrays are owned, not views of the evaluation's outputs (JAX's output buffers):
+    a buffer that changes after the call does not reach a later read of the kept point."""
+    buffers: list[np.ndarray] = []
+
+    def evaluate_full(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        buffers[:] = [z**2 - 1.0, np.diag(2.0 * z)]
+        return tuple(buffers)
+
+    eq = SearchEquations(evaluate_full, spinning=True)
+    z = np.array([1.0, 2.0])
+    eq.residual(z)
+    for b in buffers:
+        b[:] = np.nan  # the buffers reused by a later computation
+    np.testing.assert_array_equal(eq.residual(z), [0.0, 3.0])
+    np.testing.assert_array_equal(eq.jacobian(z), np.diag([2.0, 4.0]))

@@ -183,8 +183,11 @@ class SearchEquations:
     At rest the search has no spin unknown: 0 is inserted at z[2] and the Jacobian's column 2
     dropped. The last :data:`REMEMBERED` evaluations are kept: the solvers ask for the residual
     and the Jacobian at one point in two calls, and a search from a seed repeats its screen's
-    points (the same solver from the same start, bit for bit) before going beyond them. Residual
-    and Jacobian are copies (a solver may write into them).
+    points (the same solver from the same start, bit for bit) before going beyond them. What is
+    kept is owned by numpy: kept as views of JAX's output buffers, read back after later
+    computations, the failure tables differed from run to run under JAX's asynchronous CPU
+    dispatch (docs/design.md). Residual and Jacobian are handed out as copies (a solver may
+    write into them).
     """
 
     def __init__(self, evaluate_full: Callable[[np.ndarray], tuple[Any, ...]], spinning: bool):
@@ -200,7 +203,7 @@ class SearchEquations:
         key = np.asarray(z, dtype=float).tobytes()
         kept = self._kept.get(key)
         if kept is None:
-            r, J, *rest = (np.asarray(v) for v in self.evaluate_full(self.full(z)))
+            r, J, *rest = (np.array(v) for v in self.evaluate_full(self.full(z)))  # owned
             J = J if self.spinning else np.delete(J, 2, axis=1)
             kept = self._kept[key] = (r, J, *rest)
             if len(self._kept) > REMEMBERED:

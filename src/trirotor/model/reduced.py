@@ -16,13 +16,15 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from trirotor.model.dynamics import EulerModel, traced_affine
 
 __all__ = ["YawReducedModel"]
 
-_EZ = jnp.array([0.0, 0.0, 1.0])
+_EZ = np.array([0.0, 0.0, 1.0])
+"""e_z (numpy: importing the module starts no JAX backend, so a program can still configure it)."""
 
 
 def _yaw(psi: Array) -> Array:

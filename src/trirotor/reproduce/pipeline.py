@@ -203,6 +203,11 @@ FAILURE_PROCESSES = 2
 """The failure cases are dealt in turn to this many processes: in a warm full run the tables
 (61 failure analyses, about 55 s in one process) outlast every other step together."""
 
+FAILURE_PROCESS_SETTINGS = {"jax_cpu_enable_async_dispatch": False}
+"""The failure processes' JAX runs each computation in the calling thread: their work is tens of
+thousands of small calls one after another (the hover searches), where handing each call to
+another thread and waiting for it costs more CPU than it overlaps (docs/design.md)."""
+
 
 def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], list[Path]]:
     figures, data = work / "figures", work / "data"
@@ -218,7 +223,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
             stack.enter_context(
                 offloaded(
                     call_with_cache_settings,
-                    cache_settings(),
+                    cache_settings() | FAILURE_PROCESS_SETTINGS,
                     analyze_cases,
                     part,
                     nice=SECOND_PROCESS_NICENESS,
