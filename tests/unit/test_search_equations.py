@@ -1,11 +1,11 @@
-"""The searches' equations (`analysis.equilibria.SearchEquations`): each point evaluated once
+"""The searches' equations (`analysis.search.SearchEquations`): each point evaluated once
 while it is among the last REMEMBERED, the spin column dropped at rest, copies handed out."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from trirotor.analysis.equilibria import REMEMBERED, SearchEquations
+from trirotor.analysis.search import REMEMBERED, SearchEquations
 
 
 def _counted(calls: list[np.ndarray]):

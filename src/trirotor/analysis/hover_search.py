@@ -19,12 +19,8 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from trirotor.analysis.equilibria import (
-    RESIDUAL_TOL,
-    Equilibrium,
-    search_equations,
-    vertical_in_body,
-)
+from trirotor.analysis.equilibria import RESIDUAL_TOL, Equilibrium, vertical_in_body
+from trirotor.analysis.search import search_equations
 from trirotor.model.airframe import unnamed
 from trirotor.model.dynamics import QuaternionModel, euler_state_from_quaternion_state
 from trirotor.model.rotation import quaternion_from_euler
