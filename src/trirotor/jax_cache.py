@@ -25,7 +25,7 @@ from trirotor.files import user_cache_dir
 __all__ = [
     "JAX_CACHE_ENV",
     "cache_settings",
-    "call_with_cache_settings",
+    "call_with_jax_settings",
     "enable_jax_cache",
     "jax_cache_dir",
     "quiet_cache_loads",
@@ -75,13 +75,13 @@ def quiet_cache_loads() -> None:
 
 def cache_settings() -> dict[str, object]:
     """This process's cache and log settings (the two functions above), for a second process
-    doing part of its work (:func:`call_with_cache_settings`)."""
+    doing part of its work (:func:`call_with_jax_settings`)."""
     import jax
 
     return {name: getattr(jax.config, name) for name in _SETTINGS}
 
 
-def call_with_cache_settings(settings: dict[str, object], function: Callable[..., T], *args) -> T:
+def call_with_jax_settings(settings: dict[str, object], function: Callable[..., T], *args) -> T:
     """``function(*args)`` under ``settings``, JAX configuration names and values: those that
     :func:`cache_settings` read in another process (a second process's part of that process's
     work), and any others the second process needs. They are set before ``function`` runs; a

@@ -58,7 +58,7 @@ def test_autodiff_derivatives_match_finite_differences(ref):
     # compiled: eagerly, each primitive of the nested jvps would be dispatched (and compiled)
     # one at a time
     d1 = jax.jit(jax.jacfwd(ref))
-    d3 = jax.jit(jax.jacfwd(jax.jacfwd(jax.jacfwd(ref))))
+    d3 = jax.jit(jax.jacfwd(jax.jacfwd(d1)))
     ref = jax.jit(lambda t, ref=ref: ref(t))
     for t in (3.0, 51.3, 57.0):
         h = 1e-3

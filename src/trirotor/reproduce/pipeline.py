@@ -24,7 +24,7 @@ from trirotor.analysis.report import analyze
 from trirotor.analysis.stabilizability import stabilizability
 from trirotor.analysis.zero_dynamics import zero_dynamics, zero_dynamics_map
 from trirotor.files import check_output_folder, replace_folder, temporary_folder
-from trirotor.jax_cache import cache_settings, call_with_cache_settings
+from trirotor.jax_cache import cache_settings, call_with_jax_settings
 from trirotor.model.airframe import Airframe, preset
 from trirotor.model.dynamics import EulerModel
 from trirotor.processes import offloaded
@@ -222,7 +222,7 @@ def _run(work: Path, budget: Budget, show: bool) -> tuple[list[claims.Claim], li
         failing = [
             stack.enter_context(
                 offloaded(
-                    call_with_cache_settings,
+                    call_with_jax_settings,
                     cache_settings() | FAILURE_PROCESS_SETTINGS,
                     analyze_cases,
                     part,
